@@ -1,0 +1,1 @@
+"""LeRobot policy plugin for uav-lerobot. `uav_bc` and `uav_sac` land with their issues."""
