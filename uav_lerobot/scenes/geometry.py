@@ -63,7 +63,10 @@ class Box:
 
 @dataclass(frozen=True)
 class DoorPlacement:
-    """Where a door sits: on a wall along ``axis`` ('x': wall at y = ``line``; 'y': at x = ``line``)."""
+    """Where a door sits: on a wall along ``axis``.
+
+    ``axis`` 'x': the wall runs along x at y = ``line``; 'y': along y at x = ``line``.
+    """
 
     axis: str
     line: float
@@ -166,7 +169,10 @@ def _wall_box(
 
 
 def scene_boxes(plan: FloorPlan) -> list[Box]:
-    """Every solid part of the scene as boxes, in a stable order (floor, ceiling, walls, doors...)."""
+    """Every solid part of the scene as boxes, in a stable order.
+
+    Order: floor, ceiling, walls, door frames, partitions, furniture.
+    """
     t = plan.wall_thickness
     h = plan.ceiling_height
     b = plan.bounds

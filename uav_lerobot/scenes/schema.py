@@ -186,7 +186,7 @@ class FloorPlan:
         )
 
     def to_dict(self) -> dict[str, Any]:
-        """The plan as plain data, in the file format (round-trips through :func:`parse_floor_plan`)."""
+        """The plan as plain data in the file format (the inverse of :func:`parse_floor_plan`)."""
         out: dict[str, Any] = {
             "name": self.name,
             "split": self.split,
@@ -276,7 +276,7 @@ class _Reader:
         return value
 
     def items(self, data: dict[str, Any], key: str, required: bool = False) -> list[Any]:
-        value = data.get(key, None)
+        value = data.get(key)
         if value is None:
             if required:
                 raise self.fail(key, "missing required list")

@@ -19,7 +19,7 @@ class SemanticClass(IntEnum):
 
     @classmethod
     def from_name(cls, name: str) -> "SemanticClass":
-        """Parse a lower-case class name (``"wall"``, ``"door"``...); raise ``KeyError`` if unknown."""
+        """Parse a lower-case class name (``"wall"``, ``"door"``...); ``KeyError`` if unknown."""
         return cls[name.upper()]
 
 

@@ -1,0 +1,126 @@
+"""``uav-scenes``: list the scene catalog and render floor plans.
+
+    uav-scenes list [--split=test]
+    uav-scenes render --scene=test_A --out=map.png [--px-per-m=40] [--starts=false]
+
+Each subcommand's flags come from a draccus dataclass (``uav-scenes <command> --help``);
+``--px-per-m`` and ``--px_per_m`` are both accepted. Exit code 2 for usage errors (unknown
+subcommand, unknown scene, invalid scene file).
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import draccus
+
+from uav_lerobot.scenes.catalog import list_scenes, load_scene
+from uav_lerobot.scenes.render import floor_plan_image, write_png
+
+PROG = "uav-scenes"
+
+
+@dataclass
+class ListConfig:
+    """Print a table of the catalog scenes (name, split, spaces, doors, area, starts)."""
+
+    # Only list scenes of this split (train, test or dev); all when empty.
+    split: str = ""
+
+
+@dataclass
+class RenderConfig:
+    """Render a scene's floor plan top-down to a PNG image."""
+
+    # Scene: a catalog name (train_1..3, test_A..C, tiny), gen:<seed> or a path to a .yaml file.
+    scene: str = "test_A"
+    # Output PNG path.
+    out: Path = Path("map.png")
+    # Image resolution in pixels per metre.
+    px_per_m: float = 40.0
+    # Draw the evaluation starts (arrows labelled with their position index).
+    starts: bool = True
+
+
+def run_list(cfg: ListConfig) -> int:
+    """Print the catalog table; return the exit code."""
+    rows = [s for s in list_scenes() if not cfg.split or s.split == cfg.split]
+    if not rows:
+        print(f"{PROG} list: no scenes of split '{cfg.split}'", file=sys.stderr)
+        return 2
+    print(
+        f"{'name':<9} {'split':<6} {'spaces':>6} {'doors':>5} {'area m2':>8} {'starts':>6}  "
+        "description"
+    )
+    for s in rows:
+        print(
+            f"{s.name:<9} {s.split:<6} {s.n_spaces:>6} {s.n_doors:>5} {s.floor_area_m2:>8.1f} "
+            f"{s.n_evaluation_starts:>6}  {s.description}"
+        )
+    return 0
+
+
+def run_render(cfg: RenderConfig) -> int:
+    """Render ``cfg.scene`` to ``cfg.out``; return the exit code."""
+    plan = load_scene(cfg.scene)
+    img, _ = floor_plan_image(plan, px_per_m=cfg.px_per_m, starts=cfg.starts)
+    cfg.out.parent.mkdir(parents=True, exist_ok=True)
+    write_png(img, str(cfg.out))
+    print(f"wrote {cfg.out} ({img.shape[1]} x {img.shape[0]} px, scene {plan.name})")
+    return 0
+
+
+COMMANDS: dict[str, tuple[type, Callable[[Any], int]]] = {
+    "list": (ListConfig, run_list),
+    "render": (RenderConfig, run_render),
+}
+
+
+def _normalise(args: Sequence[str]) -> list[str]:
+    """Accept ``--px-per-m`` for draccus's ``--px_per_m``."""
+    out = []
+    for a in args:
+        if a.startswith("--") and a != "--":
+            name, sep, value = a[2:].partition("=")
+            a = "--" + name.replace("-", "_") + sep + value
+        out.append(a)
+    return out
+
+
+def _usage() -> str:
+    return (
+        f"usage: {PROG} {{{','.join(COMMANDS)}}} [flags]\n\n"
+        "  list    print the scene catalog (training, test and dev scenes)\n"
+        "  render  draw a floor plan to a PNG (--scene, --out, --px-per-m, --starts)\n\n"
+        f"Run '{PROG} <command> --help' for a command's flags."
+    )
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``uav-scenes``; returns (and, run as a script, exits with) the exit code."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    if not args:
+        print(_usage(), file=sys.stderr)
+        return 2
+    if args[0] in ("-h", "--help"):
+        print(_usage())
+        return 0
+    command, rest = args[0], args[1:]
+    if command not in COMMANDS:
+        print(f"{PROG}: unknown command '{command}'\n\n{_usage()}", file=sys.stderr)
+        return 2
+    config_class, run = COMMANDS[command]
+    cfg = draccus.parse(config_class=config_class, args=_normalise(rest), prog=f"{PROG} {command}")
+    try:
+        return run(cfg)
+    except ValueError as exc:  # unknown scene names and invalid floor-plan files
+        print(f"{PROG} {command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
