@@ -1,0 +1,124 @@
+"""Shared fixtures for the whole test suite.
+
+The environment block comes first: ``huggingface_hub`` and LeRobot read these variables when
+they are imported, so they must be set before anything imports them. Nothing in the tests may
+reach huggingface.co: the Hub defaults to an unused loopback port, offline mode is on, and the
+loopback-only client refuses any other host. Hub tests start a :class:`HubServer` and point the
+client at it (``hub_env`` in-process, ``hub_subprocess_env`` for CLIs).
+"""
+
+import atexit
+import os
+import shutil
+import tempfile
+
+_SESSION_DIR = tempfile.mkdtemp(prefix="uav-lerobot-tests-")
+atexit.register(shutil.rmtree, _SESSION_DIR, ignore_errors=True)
+os.environ.update(
+    HF_HUB_OFFLINE="1",
+    HF_HUB_DISABLE_XET="1",
+    HF_HUB_DISABLE_TELEMETRY="1",
+    WANDB_MODE="disabled",
+    HF_HOME=os.path.join(_SESSION_DIR, "hf_home"),
+    HF_LEROBOT_HOME=os.path.join(_SESSION_DIR, "lerobot_home"),
+    HF_ENDPOINT="http://127.0.0.1:9",  # discard port: nothing listens, nothing defaults to the Hub
+)
+for _name in ("HF_TOKEN", "HUGGING_FACE_HUB_TOKEN"):
+    os.environ.pop(_name, None)
+
+# ruff: noqa: E402 - the imports below must follow the environment block
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from uav_lerobot.testing import HubServer, install_loopback_only_client
+
+install_loopback_only_client()  # every huggingface_hub request in every test: loopback only
+
+HUB_TOKEN = "dummy-test-token"
+
+
+@pytest.fixture
+def hub_server(tmp_path: Path) -> Iterator[HubServer]:
+    """A fresh loopback Hub server on a free port, storing into ``tmp_path/hub``."""
+    with HubServer(tmp_path / "hub") as hub:
+        yield hub
+
+
+@pytest.fixture
+def hub_env(hub_server: HubServer, monkeypatch: pytest.MonkeyPatch) -> HubServer:
+    """Point this process's ``huggingface_hub`` (and so LeRobot) at ``hub_server``, online, with
+    a token. ``HF_ENDPOINT`` was read at import time, so the derived constants and the
+    module-level ``HfApi`` behind ``upload_file`` (used by ``DatasetCard.push_to_hub``) are
+    patched too."""
+    from huggingface_hub import constants, hf_api
+
+    monkeypatch.setattr(constants, "ENDPOINT", hub_server.url)
+    monkeypatch.setattr(
+        constants,
+        "HUGGINGFACE_CO_URL_TEMPLATE",
+        hub_server.url + "/{repo_id}/resolve/{revision}/{filename}",
+    )
+    monkeypatch.setattr(constants, "HF_HUB_OFFLINE", False)
+    monkeypatch.setattr(hf_api.api, "endpoint", hub_server.url)
+    monkeypatch.setenv("HF_TOKEN", HUB_TOKEN)
+    return hub_server
+
+
+@pytest.fixture
+def hub_subprocess_env(hub_server: HubServer, tmp_path: Path) -> dict[str, str]:
+    """Environment for a CLI subprocess that talks to ``hub_server``."""
+    env = dict(os.environ)
+    env.update(
+        HF_ENDPOINT=hub_server.url,
+        HF_TOKEN=HUB_TOKEN,
+        HF_HUB_OFFLINE="0",
+        HF_HUB_DISABLE_XET="1",
+        HF_HOME=str(tmp_path / "sub_hf_home"),
+        HF_LEROBOT_HOME=str(tmp_path / "sub_lerobot_home"),
+    )
+    return env
+
+
+TINY_FEATURES = {
+    "observation.state": {"dtype": "float32", "shape": (3,), "names": None},
+    "action": {"dtype": "float32", "shape": (2,), "names": None},
+    "observation.images.front": {
+        "dtype": "image",
+        "shape": (48, 64, 3),
+        "names": ["height", "width", "channels"],
+    },
+}
+
+
+@pytest.fixture
+def make_tiny_dataset(tmp_path: Path) -> Callable[..., Path]:
+    """Factory: ``make_tiny_dataset(repo_id, root=None, episodes=2, frames=5) -> root`` writes a
+    finalized LeRobot v3.0 dataset (fps 4, two float features, one 48x64x3 image, task
+    "explore") with seeded random content."""
+
+    def make(repo_id: str, root: Path | None = None, episodes: int = 2, frames: int = 5) -> Path:
+        from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+        root = root or tmp_path / "datasets" / repo_id
+        ds = LeRobotDataset.create(
+            repo_id, fps=4, features=TINY_FEATURES, root=root, use_videos=False
+        )
+        rng = np.random.default_rng(0)
+        for _ in range(episodes):
+            for _ in range(frames):
+                ds.add_frame(
+                    {
+                        "observation.state": rng.standard_normal(3).astype(np.float32),
+                        "action": rng.uniform(-1, 1, 2).astype(np.float32),
+                        "observation.images.front": rng.integers(0, 256, (48, 64, 3), np.uint8),
+                        "task": "explore",
+                    }
+                )
+            ds.save_episode()
+        ds.finalize()
+        return root
+
+    return make
