@@ -1,0 +1,135 @@
+"""Env throughput on this machine: policy steps/s per core and for the batched vector env.
+
+Usage: ``python scripts/bench_env.py [--scene train_1] [--steps 4000]``.
+
+Prints, for one core, policy steps/s with random actions (resets included) for O4 with each
+controller and for O3 (full 48x64 images), the batched vector env's steps/s on 2 worker
+processes, and the cost of the bare primitives of one step (64-ray ``mj_multiRay`` + 25 MuJoCo
+substeps + grid update) with the env's O4-ideal rate as a fraction of the primitives' limit.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+import timeit
+
+import mujoco
+import numpy as np
+
+from uav_lerobot.envs.explore_env import ExploreEnv
+from uav_lerobot.envs.vector import BatchedVectorEnv
+from uav_lerobot.scenes.mjcf import SCENE_GROUP
+
+
+def single_env_rate(steps: int, **kwargs) -> tuple[float, int]:
+    """Steps/s of one env in this process and its reset count (random actions, resets included)."""
+    env = ExploreEnv(**kwargs)
+    rng = np.random.default_rng(0)
+    actions = rng.uniform([0, -1], [1, 1], size=(steps, 2)).astype(np.float32)
+    env.reset(seed=0)
+    for a in actions[:200]:  # warm-up
+        *_, term, trunc, _ = env.step(a)
+        if term or trunc:
+            env.reset()
+    resets = 0
+    start = time.perf_counter()
+    for a in actions:
+        _, _, term, trunc, _ = env.step(a)
+        if term or trunc:
+            env.reset()
+            resets += 1
+    elapsed = time.perf_counter() - start
+    env.close()
+    return steps / elapsed, resets
+
+
+def vector_env_rate(steps: int, num_envs: int, num_workers: int, **kwargs) -> float:
+    """Total steps/s of the batched vector env."""
+    venv = BatchedVectorEnv(num_envs, kwargs, num_workers=num_workers)
+    rng = np.random.default_rng(0)
+    venv.reset(seed=0)
+    for _ in range(20):
+        venv.step(rng.uniform([0, -1], [1, 1], size=(num_envs, 2)))
+    n = max(steps // num_envs, 1)
+    actions = rng.uniform([0, -1], [1, 1], size=(n, num_envs, 2)).astype(np.float32)
+    start = time.perf_counter()
+    for a in actions:
+        venv.step(a)
+    elapsed = time.perf_counter() - start
+    venv.close()
+    return n * num_envs / elapsed
+
+
+def primitives_us(scene: str) -> dict[str, float]:
+    """Cost (µs) of one step's bare primitives, measured on the env's own scene objects."""
+    env = ExploreEnv(scene=scene, observations="O4")
+    env.reset(seed=0)
+    rt = env.runtime
+    m, d = rt.world.model, rt.world.data
+    x, y, z, yaw = rt.world.pose
+    raw = mujoco.MjData(m)
+    mujoco.mj_copyData(raw, m, d)
+    az = rt.camera.line_azimuths + yaw
+    vec = np.stack([np.cos(az), np.sin(az), np.zeros_like(az)], axis=1).ravel()
+    pnt = np.array([x, y, z])
+    geomid, dist = np.empty(64, np.int32), np.empty(64)
+    groups = np.zeros(6, np.uint8)
+    groups[SCENE_GROUP] = 1
+    scan = rt.camera.cast_line(d, x, y, z, yaw)
+
+    def ray() -> None:
+        mujoco.mj_multiRay(m, d, pnt, vec, groups, 1, rt.world.scene.drone_body_id, geomid, dist,
+                           None, 64, 4.0)
+
+    def grid() -> None:
+        rt.grid.reset()
+        rt.grid.integrate_rays(x, y, az, scan.ranges, scan.hit, 4.0)
+
+    def best(fn, number: int) -> float:
+        return min(timeit.repeat(fn, number=number, repeat=5)) / number * 1e6
+
+    out = {
+        "mj_multiRay (64 rays)": best(ray, 2000),
+        "mj_step x 25": best(lambda: mujoco.mj_step(m, raw, 25), 500),
+        "grid update (64 rays)": best(grid, 2000),
+    }
+    out["total"] = sum(out.values())
+    return out
+
+
+def main() -> None:
+    """Run the benchmark and print the figures."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scene", default="train_1")
+    parser.add_argument("--steps", type=int, default=4000)
+    parser.add_argument("--num-envs", type=int, default=8)
+    args = parser.parse_args()
+    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+          f"python {platform.python_version()}, mujoco {mujoco.__version__}; scene {args.scene}")
+
+    rates = {}
+    for label, kwargs, steps, target in (
+        ("O4 ideal", {"observations": "O4", "controller": "ideal"}, args.steps, 4000),
+        ("O4 quadrotor", {"observations": "O4", "controller": "quadrotor"}, args.steps // 2, 1200),
+        ("O3 ideal (full images)", {"observations": "O3", "controller": "ideal"}, args.steps // 4, 500),
+    ):
+        rate, resets = single_env_rate(steps, scene=args.scene, **kwargs)
+        rates[label] = rate
+        print(f"{label:<26} {rate:8.0f} steps/s on 1 core  ({resets} resets; target >= {target})")
+
+    prim = primitives_us(args.scene)
+    limit = 1e6 / prim["total"]
+    print("primitives per step: " + ", ".join(f"{k} {v:.1f} us" for k, v in prim.items()))
+    print(f"primitives' limit {limit:.0f} steps/s; O4 ideal reaches "
+          f"{100 * rates['O4 ideal'] / limit:.0f}% of it (target >= 70%)")
+
+    vec = vector_env_rate(args.steps * 2, args.num_envs, 2, scene=args.scene, observations="O4")
+    print(f"vector env, {args.num_envs} envs on 2 workers: {vec:8.0f} steps/s = "
+          f"{vec / rates['O4 ideal']:.2f}x one core (target >= 1.5x)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,64 @@
+"""The batched vector env matches independent single envs and autoresets on the same step."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from uav_lerobot.envs.explore_env import ExploreEnv
+from uav_lerobot.envs.vector import BatchedVectorEnv
+
+KWARGS = {"scene": "tiny", "observations": "O6", "time_limit_s": 2.0}
+
+
+def _single_rollouts(num_envs: int, actions: np.ndarray, seed: int) -> list[list[dict]]:
+    """Reference: each env alone, with SAME_STEP autoreset done by hand."""
+    out = []
+    for i in range(num_envs):
+        env = ExploreEnv(**KWARGS)
+        obs, _ = env.reset(seed=seed + i)
+        frames = [obs]
+        for a in actions[:, i]:
+            obs, _, term, trunc, _ = env.step(a)
+            if term or trunc:
+                obs, _ = env.reset()
+            frames.append(obs)
+        out.append(frames)
+    return out
+
+
+@pytest.mark.parametrize("num_workers", [0, 2])
+def test_vector_env_equals_single_envs(num_workers: int) -> None:
+    num_envs, steps, seed = 3, 12, 5
+    rng = np.random.default_rng(0)
+    actions = rng.uniform([0, -1], [1, 1], size=(steps, num_envs, 2)).astype(np.float32)
+    reference = _single_rollouts(num_envs, actions, seed)
+    venv = BatchedVectorEnv(num_envs, KWARGS, num_workers=num_workers)
+    try:
+        obs, infos = venv.reset(seed=seed)
+        assert venv.observation_space.contains(obs)
+        ended = 0
+        for t in range(steps):
+            for i in range(num_envs):
+                for key in obs:
+                    np.testing.assert_array_equal(obs[key][i], reference[i][t][key])
+            obs, rewards, terms, truncs, infos = venv.step(actions[t])
+            assert rewards.shape == (num_envs,)
+            done = terms | truncs
+            if done.any():
+                assert infos["_final_obs"].tolist() == done.tolist()
+                for i in np.flatnonzero(done):
+                    assert infos["final_info"]["time_s"][i] > 0
+            ended += int(done.sum())
+        assert ended >= num_envs  # 2 s episodes: each env ended at least once
+    finally:
+        venv.close()
+
+
+def test_vector_env_rejects_bad_arguments() -> None:
+    with pytest.raises(ValueError, match="num_envs"):
+        BatchedVectorEnv(0, KWARGS)
+    venv = BatchedVectorEnv(2, KWARGS, num_workers=0)
+    with pytest.raises(ValueError, match="seeds"):
+        venv.reset(seed=[1, 2, 3])
+    venv.close()

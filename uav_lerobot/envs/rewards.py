@@ -1,0 +1,48 @@
+"""The thesis's exploration reward (eq. 4.3) and its terms.
+
+    r = 0.1 * new_cells - 100 * collision + 150 * [coverage >= 80 %] + 10 * new_room
+        - 0.01 * idle
+
+``new_cells`` counts explorable cells observed for the first time this step; ``idle`` means both
+normalised actions are below 0.1 in magnitude.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weights of the reward terms (thesis defaults)."""
+
+    new_cell: float = 0.1
+    collision: float = 100.0
+    success: float = 150.0
+    new_room: float = 10.0
+    idle: float = 0.01
+    idle_threshold: float = 0.1
+    success_coverage: float = 0.8
+
+
+def is_idle(forward: float, yaw_rate: float, threshold: float) -> bool:
+    """Whether both normalised actions are below ``threshold`` in magnitude."""
+    return abs(forward) < threshold and abs(yaw_rate) < threshold
+
+
+def reward_terms(
+    weights: RewardWeights,
+    new_cells: int,
+    collided: bool,
+    coverage: float,
+    new_room: bool,
+    idle: bool,
+) -> dict[str, float]:
+    """Each weighted term of the reward; their sum is the step reward."""
+    return {
+        "new_cells": weights.new_cell * new_cells,
+        "collision": -weights.collision * float(collided),
+        "success": weights.success * float(coverage >= weights.success_coverage),
+        "new_room": weights.new_room * float(new_room),
+        "idle": -weights.idle * float(idle),
+    }
