@@ -125,6 +125,7 @@ class ExploreEnv(gym.Env):
         self._renderer: TopDownRenderer | None = None
         self._last_scan = None
         self._last_image: tuple[np.ndarray, np.ndarray] | None = None
+        self._pose: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
         if seed is not None:
             self._np_random, self._np_random_seed = gym.utils.seeding.np_random(seed)
 
@@ -146,7 +147,8 @@ class ExploreEnv(gym.Env):
     def _sense(self) -> None:
         """Cast the camera at the current pose and fold the centre line into the grid."""
         rt = self.runtime
-        x, y, z, yaw = rt.world.pose
+        self._pose = rt.world.pose
+        x, y, z, yaw = self._pose
         scan = rt.camera.cast_line(rt.world.data, x, y, z, yaw)
         self._last_scan = scan
         if self._needs_image:
@@ -163,16 +165,16 @@ class ExploreEnv(gym.Env):
 
     def _observation(self) -> dict[str, np.ndarray]:
         rt = self.runtime
-        x, y, _, yaw = rt.world.pose
+        x, y, _, yaw = self._pose
         scan = self._last_scan
         obs: dict[str, np.ndarray] = {}
         for key in self.observation_keys:
             if key == OCCUPANCY:
                 obs[key] = rt.mapper.crop(rt.grid.states, x, y, yaw)
             elif key == DEPTH_LINE:
-                obs[key] = self._noisy(scan.depth.copy())
+                obs[key] = self._noisy(scan.depth)  # fresh array every scan
             elif key == SEMANTIC_LINE:
-                obs[key] = scan.semantic.copy()
+                obs[key] = scan.semantic
             elif key == DEPTH:
                 obs[key] = self._noisy(self._last_image[0].copy())
             elif key == SEMANTIC:
@@ -194,7 +196,7 @@ class ExploreEnv(gym.Env):
             "time_s": self.elapsed_s,
             "is_success": coverage >= self.reward_weights.success_coverage,
             "new_cells": self._new_cells,
-            "pose": np.asarray(rt.world.pose, np.float32),
+            "pose": np.array(self._pose, np.float32),
         }
         for name, value in (terms or {}).items():
             info[f"reward_{name}"] = value
@@ -241,14 +243,14 @@ class ExploreEnv(gym.Env):
     ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         """Fly one policy step, sense, update the map, and score it."""
         rt = self.runtime
-        forward = float(np.clip(action[0], 0.0, 1.0))
-        yaw_rate = float(np.clip(action[1], -1.0, 1.0))
+        forward = min(max(float(action[0]), 0.0), 1.0)
+        yaw_rate = min(max(float(action[1]), -1.0), 1.0)
         collided = rt.world.step(forward, yaw_rate)
         ep = self._episode
         ep.steps += 1
         ep.collided = ep.collided or collided
         self._sense()
-        x, y, _, _ = rt.world.pose
+        x, y, _, _ = self._pose
         self._trajectory.append((x, y))
         room = rt.room_index(x, y, hint=ep.current_room)
         new_room = room >= 0 and room not in ep.rooms_seen

@@ -23,8 +23,8 @@ from uav_lerobot.sim.spec import DEFAULT_DRONE
 SPAWN_CLEARANCE = 0.3
 #: Space kinds training spawns are drawn from (never corridors).
 SPAWN_SPACE_KINDS = ("room", "open")
-_BATCH = 256
-_MAX_BATCHES = 64
+_BATCH = 32
+_MAX_BATCHES = 512
 _EPS = 1e-6
 
 
