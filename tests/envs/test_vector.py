@@ -62,3 +62,22 @@ def test_vector_env_rejects_bad_arguments() -> None:
     with pytest.raises(ValueError, match="seeds"):
         venv.reset(seed=[1, 2, 3])
     venv.close()
+
+
+def test_stacked_infos_match_gymnasium_add_info() -> None:
+    from uav_lerobot.envs.vector import _stack_infos
+
+    env = ExploreEnv(**KWARGS)
+    _, reset_info = env.reset(seed=0)
+    step_info = env.step(np.array([0.5, 0.2], np.float32))[4]
+    infos = [step_info, reset_info, step_info]  # env 1 was just autoreset: no reward terms
+    venv = BatchedVectorEnv(3, KWARGS, num_workers=0)
+    expected: dict = {}
+    for i, info in enumerate(infos):
+        expected = venv._add_info(expected, info, i)
+    got = _stack_infos(infos)
+    assert got.keys() == expected.keys()
+    for key, value in expected.items():
+        assert got[key].dtype == value.dtype, key
+        np.testing.assert_array_equal(got[key], value)
+    venv.close()

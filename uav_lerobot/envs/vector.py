@@ -46,6 +46,35 @@ def _shared_arrays(
     return arrays, blocks
 
 
+def _stack_infos(infos: list[dict[str, Any]]) -> dict[str, Any]:
+    """Batch per-env info dicts the way gymnasium's ``VectorEnv._add_info`` does, in one pass.
+
+    Each key becomes an array over envs (numeric scalars and arrays keep their dtype, anything
+    else is an object array) with a boolean ``_key`` mask of the envs that reported it. This is
+    ~5x cheaper than calling ``_add_info`` per env and key, which matters at ~0.2 ms per step.
+    """
+    n = len(infos)
+    keys: dict[str, None] = {}
+    for info in infos:
+        keys.update(dict.fromkeys(info))
+    out: dict[str, Any] = {}
+    for key in keys:
+        present = [i for i, info in enumerate(infos) if key in info]
+        sample = infos[present[0]][key]
+        if type(sample) in (int, float, bool) or isinstance(sample, np.number):
+            array = np.zeros(n, dtype=type(sample))
+        elif isinstance(sample, np.ndarray):
+            array = np.zeros((n, *sample.shape), dtype=sample.dtype)
+        else:
+            array = np.full(n, None, dtype=object)
+        mask = np.zeros(n, dtype=np.bool_)
+        for i in present:
+            array[i] = infos[i][key]
+            mask[i] = True
+        out[key], out[f"_{key}"] = array, mask
+    return out
+
+
 def _write(arrays: dict[str, np.ndarray], index: int, obs: dict[str, np.ndarray]) -> None:
     for key, value in obs.items():
         arrays[key][index] = value
@@ -165,19 +194,18 @@ class BatchedVectorEnv(VectorEnv):
             if len(seed) != self.num_envs:
                 raise ValueError(f"expected {self.num_envs} seeds, got {len(seed)}")
             seeds = list(seed)
-        infos: dict[str, Any] = {}
+        reset_infos: list[dict[str, Any]] = [{}] * self.num_envs
         if self._local_envs:
             for i, env in enumerate(self._local_envs):
-                obs, info = env.reset(seed=seeds[i], options=options)
+                obs, reset_infos[i] = env.reset(seed=seeds[i], options=options)
                 _write(self._arrays, i, obs)
-                infos = self._add_info(infos, info, i)
-            return self._observations(), infos
-        for conn, group in zip(self._conns, self._groups, strict=True):
-            conn.send(("reset", ([seeds[i] for i in group], options)))
-        for conn, group in zip(self._conns, self._groups, strict=True):
-            for i, info in zip(group, conn.recv(), strict=True):
-                infos = self._add_info(infos, info, i)
-        return self._observations(), infos
+        else:
+            for conn, group in zip(self._conns, self._groups, strict=True):
+                conn.send(("reset", ([seeds[i] for i in group], options)))
+            for conn, group in zip(self._conns, self._groups, strict=True):
+                for i, info in zip(group, conn.recv(), strict=True):
+                    reset_infos[i] = info
+        return self._observations(), _stack_infos(reset_infos)
 
     def step(
         self, actions: np.ndarray
@@ -187,15 +215,16 @@ class BatchedVectorEnv(VectorEnv):
         rewards = np.zeros(self.num_envs, np.float64)
         terminations = np.zeros(self.num_envs, np.bool_)
         truncations = np.zeros(self.num_envs, np.bool_)
-        infos: dict[str, Any] = {}
+        step_infos: list[dict[str, Any]] = [{}] * self.num_envs
+        finals: dict[str, Any] = {}
 
         def collect(i: int, result: tuple) -> None:
-            nonlocal infos
+            nonlocal finals
             reward, terminated, truncated, info, final = result
             rewards[i], terminations[i], truncations[i] = reward, terminated, truncated
+            step_infos[i] = info
             if final is not None:
-                infos = self._add_info(infos, {"final_obs": final[0], "final_info": final[1]}, i)
-            infos = self._add_info(infos, info, i)
+                finals = self._add_info(finals, {"final_obs": final[0], "final_info": final[1]}, i)
 
         if self._local_envs:
             for i, env in enumerate(self._local_envs):
@@ -206,12 +235,14 @@ class BatchedVectorEnv(VectorEnv):
                     obs, info = env.reset()
                 _write(self._arrays, i, obs)
                 collect(i, (reward, terminated, truncated, info, final))
-            return self._observations(), rewards, terminations, truncations, infos
-        for conn, group in zip(self._conns, self._groups, strict=True):
-            conn.send(("step", actions[group.start : group.stop]))
-        for conn, group in zip(self._conns, self._groups, strict=True):
-            for i, result in zip(group, conn.recv(), strict=True):
-                collect(i, result)
+        else:
+            for conn, group in zip(self._conns, self._groups, strict=True):
+                conn.send(("step", actions[group.start : group.stop]))
+            for conn, group in zip(self._conns, self._groups, strict=True):
+                for i, result in zip(group, conn.recv(), strict=True):
+                    collect(i, result)
+        infos = _stack_infos(step_infos)
+        infos.update(finals)
         return self._observations(), rewards, terminations, truncations, infos
 
     def call(self, name: str, *args: Any) -> tuple[Any, ...]:
