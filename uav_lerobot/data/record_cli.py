@@ -1,0 +1,357 @@
+"""``uav-record``: record expert or teleoperated episodes into a LeRobot dataset.
+
+Examples::
+
+    uav-record --expert=frontier --scene=train_1 --episodes=10 --repo-id=local/uav_expert
+    uav-record --expert=gamepad --scene=train_2 --repo-id=local/uav_expert --resume=true
+    uav-record --recipe=datasets/thesis_expert.yaml --repo-id=local/thesis_expert
+
+Options may be spelled ``--repo-id`` or ``--repo_id`` (draccus). See ``docs/datasets.md``.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from uav_lerobot.data.recorder import (
+    DEFAULT_TASK,
+    DatasetRecorder,
+    EpisodeOutcome,
+    RecorderError,
+    record_episode,
+)
+from uav_lerobot.experts.base import Pilot
+
+logger = logging.getLogger(__name__)
+
+SCRIPTED_EXPERTS = ("frontier", "reactive")
+TELEOP_EXPERTS = ("gamepad", "keyboard")
+#: ``--expert`` values; ``frontier_challenging`` is ``frontier`` with ``--mode=challenging``.
+EXPERTS = (*SCRIPTED_EXPERTS, "frontier_challenging", *TELEOP_EXPERTS)
+MODES = ("standard", "challenging")
+
+
+@dataclass
+class RecordConfig:
+    """Record episodes flown by an expert or a human into a LeRobot dataset (v3.0, 4 fps).
+
+    Every frame holds all observations (depth and semantic images, occupancy map, depth and
+    semantic lines, velocities), the pose, the action, reward/done/success and the coverage;
+    each episode's provenance (scene, spawn, expert, mode, seed...) goes into its task string
+    and meta/uav_provenance.json. Each episode is committed as soon as it ends: Ctrl-C or
+    kill -9 loses only the unfinished one. --resume=true appends (repairing a crash first);
+    with --seed, episode i uses seed+i and a resumed run skips seeds already recorded, so the
+    same command completes an interrupted run. Teleop pilots: SAVE keeps the episode, DISCARD
+    drops it, QUIT drops it and stops. Dashes work too (--repo-id = --repo_id).
+    Examples: uav-record --expert=frontier --scene=train_1 --episodes=10 --repo-id=local/uav_expert
+    ; uav-record --recipe=datasets/thesis_expert.yaml --repo-id=local/thesis_expert
+    """
+
+    # Pilot: frontier | frontier_challenging | reactive (scripted) | gamepad | keyboard (human).
+    expert: str = "frontier"
+    # Frontier expert mode: standard | challenging (frontier_challenging sets it).
+    mode: str = "standard"
+    # Scene: train_1..3, test_A..C, tiny, gen:<seed> or a floor-plan .yaml path.
+    scene: str = "train_1"
+    # Episodes to save in this run (discarded teleop episodes do not count).
+    episodes: int = 1
+    # Dataset id; the dataset lives in --root.
+    repo_id: str = "local/uav_expert"
+    # Dataset directory (default: $HF_LEROBOT_HOME/<repo_id>, like LeRobot).
+    root: str | None = None
+    # Append to an existing dataset (created if missing); it must have the same features.
+    resume: bool = False
+    # Base seed: episode i resets the env (and seeds scripted pilots) with seed+i; none: random.
+    seed: int | None = None
+    # Flight controller: ideal (kinematic, the thesis's) | quadrotor (dynamic).
+    controller: str = "ideal"
+    # Spawn: train (random room, random yaw) or an evaluation start index of the scene.
+    spawn: str = "train"
+    # Episode time limit (s of sim time; 1500 s in the thesis).
+    time_limit_s: float = 1500.0
+    # Task text stored with every frame (the episode's provenance is appended to it).
+    task: str = DEFAULT_TASK
+    # Recipe YAML (datasets/<name>.yaml): records its entries instead of --scene/--expert/
+    # --mode/--episodes/--seed/--spawn.
+    recipe: str | None = None
+    # Show a progress bar per episode.
+    progress: bool = True
+
+
+@dataclass(frozen=True)
+class RecipeEntry:
+    """One line of a recipe: ``episodes`` episodes of ``expert`` on ``scene``."""
+
+    scene: str
+    expert: str
+    episodes: int
+    mode: str = "standard"
+    seed: int | None = None
+    controller: str = "ideal"
+    spawn: str | int = "train"
+    time_limit_s: float = 1500.0
+
+    def __post_init__(self) -> None:
+        from uav_lerobot.scenes.catalog import load_scene
+
+        try:
+            load_scene(self.scene)
+        except (ValueError, OSError) as err:
+            raise RecorderError(f"scene {self.scene!r}: {err}") from err
+        expert, mode = _canonical_expert(self.expert, self.mode)
+        object.__setattr__(self, "expert", expert)
+        object.__setattr__(self, "mode", mode)
+        object.__setattr__(self, "spawn", parse_spawn(self.spawn))
+        if self.episodes < 0:
+            raise RecorderError(f"episodes must be >= 0, got {self.episodes}")
+        if self.controller not in ("ideal", "quadrotor"):
+            raise RecorderError(f"controller must be ideal or quadrotor, got {self.controller!r}")
+        if self.time_limit_s <= 0:
+            raise RecorderError(f"time_limit_s must be > 0, got {self.time_limit_s}")
+
+
+@dataclass(frozen=True)
+class Recipe:
+    """A recipe file: a description and its entries."""
+
+    description: str
+    entries: tuple[RecipeEntry, ...] = field(default_factory=tuple)
+
+    @property
+    def total_episodes(self) -> int:
+        """Episodes the recipe records."""
+        return sum(e.episodes for e in self.entries)
+
+
+def _canonical_expert(expert: str, mode: str) -> tuple[str, str]:
+    if expert not in EXPERTS:
+        raise RecorderError(f"unknown expert {expert!r}; choose one of {', '.join(EXPERTS)}")
+    if mode not in MODES:
+        raise RecorderError(f"unknown mode {mode!r}; choose one of {', '.join(MODES)}")
+    if expert == "frontier_challenging":
+        return "frontier", "challenging"
+    if expert != "frontier" and mode != "standard":
+        raise RecorderError(f"--mode={mode} applies to the frontier expert only")
+    return expert, mode
+
+
+def parse_spawn(spawn: str | int) -> str | int:
+    """``"train"`` or an evaluation start index (``"3"`` -> 3)."""
+    if isinstance(spawn, int) or (isinstance(spawn, str) and spawn.isdigit()):
+        return int(spawn)
+    if spawn != "train":
+        raise RecorderError(f"spawn must be 'train' or a start index, got {spawn!r}")
+    return spawn
+
+
+def load_recipe(path: str | Path) -> Recipe:
+    """Parse and validate a recipe YAML: ``description`` and a list of ``entries`` (each with
+    scene, expert, episodes and optionally mode, seed, controller, spawn, time_limit_s)."""
+    path = Path(path)
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as err:
+        raise RecorderError(f"cannot read recipe {path}: {err}") from err
+    if not isinstance(doc, dict) or not isinstance(doc.get("entries"), list):
+        raise RecorderError(f"recipe {path} must be a mapping with a list of 'entries'")
+    allowed = {f.name for f in fields(RecipeEntry)}
+    entries = []
+    for i, raw in enumerate(doc["entries"]):
+        if not isinstance(raw, dict) or not {"scene", "expert", "episodes"} <= raw.keys():
+            raise RecorderError(f"recipe {path} entry {i}: needs scene, expert and episodes")
+        if unknown := set(raw) - allowed:
+            raise RecorderError(f"recipe {path} entry {i}: unknown keys {sorted(unknown)}")
+        entries.append(RecipeEntry(**raw))
+    return Recipe(description=str(doc.get("description", "")), entries=tuple(entries))
+
+
+def make_pilot(expert: str, mode: str = "standard", seed: int | None = None) -> Pilot:
+    """A pilot for ``expert`` (``frontier``, ``frontier_challenging``, ``reactive``,
+    ``gamepad``, ``keyboard``); experts are imported only when asked for."""
+    expert, mode = _canonical_expert(expert, mode)
+    try:
+        if expert == "frontier":
+            from uav_lerobot.experts.frontier import FrontierExpert
+
+            return FrontierExpert(mode=mode, seed=seed)
+        if expert == "reactive":
+            from uav_lerobot.experts.reactive import ReactiveWanderer
+
+            return ReactiveWanderer()
+        from uav_lerobot.experts.teleop import make_teleop_pilot
+
+        return make_teleop_pilot(expert)
+    except ImportError as err:
+        raise RecorderError(f"expert {expert!r} is not available: {err}") from err
+
+
+def entries_from_config(cfg: RecordConfig) -> tuple[RecipeEntry, ...]:
+    """The entries a run records: the recipe's, or one from ``--scene/--expert/...``."""
+    if cfg.recipe:
+        return load_recipe(cfg.recipe).entries
+    return (
+        RecipeEntry(
+            scene=cfg.scene,
+            expert=cfg.expert,
+            episodes=cfg.episodes,
+            mode=cfg.mode,
+            seed=cfg.seed,
+            controller=cfg.controller,
+            spawn=cfg.spawn,
+            time_limit_s=cfg.time_limit_s,
+        ),
+    )
+
+
+def _entry_key(rec: dict[str, Any]) -> tuple[Any, ...]:
+    return (rec.get("scene"), rec.get("expert"), rec.get("mode"), rec.get("controller"))
+
+
+def _seeds(entry: RecipeEntry, recorded: set[int]) -> Iterator[int]:
+    """Seeds for the entry's episodes: seed, seed+1... skipping ``recorded``; random without a
+    seed."""
+    if entry.seed is None:
+        rng = np.random.default_rng()
+        while True:
+            yield int(rng.integers(2**31 - 1))
+    seed = entry.seed
+    while True:
+        if seed not in recorded:
+            yield seed
+        seed += 1
+
+
+def record_entries(
+    entries: Sequence[RecipeEntry],
+    recorder: DatasetRecorder,
+    task: str = DEFAULT_TASK,
+    progress: bool = True,
+) -> list[EpisodeOutcome]:
+    """Record every entry into ``recorder``'s dataset; stops early when a pilot quits.
+
+    Seeded entries skip seeds the dataset already holds for the same scene, expert, mode and
+    controller, and count them towards ``episodes``, so a rerun completes an interrupted one.
+    """
+    from uav_lerobot.envs.explore_env import ExploreEnv
+
+    outcomes: list[EpisodeOutcome] = []
+    for entry in entries:
+        prov = {
+            "scene": entry.scene,
+            "expert": entry.expert,
+            "mode": entry.mode,
+            "controller": entry.controller,
+            "augmentation": "none",
+            "spawn_spec": entry.spawn,
+            "time_limit_s": entry.time_limit_s,
+        }
+        recorded = {
+            int(r["seed"])
+            for r in recorder.provenance.values()
+            if _entry_key(r) == _entry_key(prov) and r.get("seed") is not None
+        }
+        done = (
+            0
+            if entry.seed is None
+            else len(recorded & set(range(entry.seed, entry.seed + entry.episodes)))
+        )
+        if done:
+            logger.info("%s: %d of %d episodes already recorded", entry.scene, done, entry.episodes)
+        if done >= entry.episodes:
+            continue
+        env = ExploreEnv(
+            scene=entry.scene,
+            observations="all",
+            controller=entry.controller,
+            spawn=entry.spawn,
+            time_limit_s=entry.time_limit_s,
+        )
+        teleop = entry.expert in TELEOP_EXPERTS
+        pilot = make_pilot(entry.expert, entry.mode) if teleop else None
+        seeds = _seeds(entry, recorded)
+        try:
+            while done < entry.episodes:
+                seed = next(seeds)
+                episode_pilot = pilot or make_pilot(entry.expert, entry.mode, seed)
+                if not episode_pilot.wait_for_start():
+                    return outcomes
+                try:
+                    outcome = record_episode(
+                        env, episode_pilot, recorder, seed, prov, task, progress
+                    )
+                finally:
+                    if pilot is None:
+                        episode_pilot.close()
+                outcomes.append(outcome)
+                logger.info(
+                    "episode %s: %s after %d steps, coverage %.1f%%",
+                    outcome.episode_index if outcome.saved else "-",
+                    outcome.end,
+                    outcome.steps,
+                    100 * outcome.coverage,
+                )
+                if outcome.end == "quit":
+                    return outcomes
+                done += outcome.saved
+        finally:
+            if pilot is not None:
+                pilot.close()
+            env.close()
+    return outcomes
+
+
+def run(cfg: RecordConfig) -> list[EpisodeOutcome]:
+    """Record what ``cfg`` asks for (see :class:`RecordConfig`)."""
+    entries = entries_from_config(cfg)
+    with DatasetRecorder(cfg.repo_id, cfg.root, resume=cfg.resume) as recorder:
+        outcomes = record_entries(entries, recorder, cfg.task, cfg.progress)
+        logger.info(
+            "%s: %d episodes saved in this run, %d in the dataset at %s",
+            cfg.repo_id,
+            sum(o.saved for o in outcomes),
+            recorder.num_episodes,
+            recorder.root,
+        )
+    return outcomes
+
+
+def normalise_args(argv: Sequence[str]) -> list[str]:
+    """Accept ``--repo-id`` for draccus's ``--repo_id`` (dashes in option names only)."""
+    out = []
+    for arg in argv:
+        if arg.startswith("--") and len(arg) > 2:
+            name, eq, value = arg[2:].partition("=")
+            arg = "--" + name.replace("-", "_") + eq + value
+        out.append(arg)
+    return out
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``uav-record``; returns the exit status (130 after Ctrl-C)."""
+    import draccus
+
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    logging.getLogger("lerobot").setLevel(logging.WARNING)  # codec probing chatter
+    args = normalise_args(sys.argv[1:] if argv is None else argv)
+    cfg = draccus.parse(config_class=RecordConfig, args=args, prog="uav-record")
+    try:
+        run(cfg)
+    except RecorderError as err:
+        print(f"uav-record: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("uav-record: interrupted; every finished episode is saved", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
