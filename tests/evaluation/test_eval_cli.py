@@ -1,0 +1,104 @@
+"""``uav-eval`` flags: spelling, validation and error messages."""
+
+import subprocess
+import sys
+
+import pytest
+
+from uav_lerobot.evaluation.cli import main, normalize_argv
+from uav_lerobot.evaluation.config import EvalConfig, PolicyArgs, plan_evaluation
+
+CLI = [sys.executable, "-m", "uav_lerobot.evaluation.cli"]
+
+
+def test_normalize_argv_accepts_dashes_shorthand_and_repeats():
+    argv = [
+        "--policy=frontier,random",
+        "--time-limit-s=30",
+        "--policy.path=a/pretrained_model",
+        "--policy.path",
+        "b",
+        "--output-dir",
+        "out",
+        "--help",
+    ]
+    assert normalize_argv(argv) == [
+        "--time_limit_s=30",
+        "--output_dir=out",
+        "--help",
+        "--policy.name=frontier,random",
+        "--policy.path=a/pretrained_model,b",
+    ]
+
+
+def _error(capsys: pytest.CaptureFixture[str], *args: str) -> str:
+    assert main(list(args)) == 2
+    return capsys.readouterr().err
+
+
+def test_unknown_scene_is_reported(capsys, tmp_path):
+    err = _error(capsys, "--policy=random", "--scenes=test_Z", f"--output-dir={tmp_path}")
+    assert "unknown scene 'test_Z'" in err and "test_A" in err
+
+
+def test_unknown_policy_is_reported(capsys, tmp_path):
+    err = _error(capsys, "--policy=ppo", "--scenes=tiny", f"--output-dir={tmp_path}")
+    assert "unknown policy 'ppo'" in err and "frontier, random" in err
+
+
+@pytest.mark.parametrize("starts", ["0", "9", "-3"])
+def test_bad_starts_are_reported(capsys, tmp_path, starts):
+    err = _error(capsys, "--policy=random", "--scenes=tiny", f"--starts={starts}")
+    assert f"--starts must be between 1 and 8 for scene 'tiny', got {starts}" in err
+
+
+def test_other_bad_flags_are_reported(capsys, tmp_path):
+    assert "--workers must be >= 1" in _error(capsys, "--policy=random", "--workers=0")
+    assert "--time_limit_s must be > 0" in _error(capsys, "--policy=random", "--time-limit-s=0")
+    assert "--controller must be one of" in _error(capsys, "--policy=random", "--controller=x")
+    assert "unknown observation set" in _error(capsys, "--policy=random", "--observations=O9")
+    assert "unknown frontier mode" in _error(capsys, "--frontier-mode=fast")
+    missing = tmp_path / "nope"
+    assert "is not a directory" in _error(capsys, f"--policy.path={missing}")
+
+
+def test_plan_defaults_to_frontier_on_all_starts_of_the_test_scenes(tmp_path):
+    plan = plan_evaluation(EvalConfig(output_dir=str(tmp_path)))
+    assert [p.name for p in plan.policies] == ["frontier"]
+    assert plan.scenes == ("test_A", "test_B", "test_C")
+    assert all(v == tuple(range(60)) for v in plan.starts.values())
+    assert plan.coverage_times == (60.0, 300.0, 600.0, 900.0, 1500.0)
+    assert len(plan.jobs) == 180
+    assert plan.policies[0].observations == ("occupancy", "depth_line", "semantic_line")
+
+
+def test_plan_spreads_fewer_starts_and_labels_policies(tmp_path):
+    cfg = EvalConfig(
+        policy=PolicyArgs(name="random,frontier"),
+        scenes="test_B",
+        starts=4,
+        frontier_mode="challenging",
+        observations="O1",
+        output_dir=str(tmp_path),
+    )
+    plan = plan_evaluation(cfg)
+    assert plan.starts == {"test_B": (0, 20, 39, 59)}
+    assert [p.name for p in plan.policies] == ["random", "frontier_challenging"]
+    assert plan.policies[0].observations == ("occupancy", "depth_line")
+    assert plan.jobs[0].policy_index == 0 and plan.jobs[-1].policy_index == 1
+
+
+def test_help_explains_the_flags():
+    out = subprocess.run([*CLI, "--help"], capture_output=True, text=True, timeout=60).stdout
+    for flag in (
+        "--policy.name",
+        "--policy.path",
+        "--scenes",
+        "--starts",
+        "--time_limit_s",
+        "--workers",
+        "--record_repo_id",
+        "--output_dir",
+        "frontier, random",
+    ):
+        assert flag in out

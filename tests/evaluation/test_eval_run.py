@@ -1,0 +1,192 @@
+"""Real ``uav-eval`` runs on the tiny scene: output files and schemas, determinism across
+worker counts, Ctrl-C, and recording the rollouts into a LeRobot dataset."""
+
+import csv
+import json
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from uav_lerobot.evaluation.config import EvalConfig, PolicyArgs, plan_evaluation
+from uav_lerobot.evaluation.pipeline import evaluate
+from uav_lerobot.evaluation.policies import frontier_available
+
+CLI = [sys.executable, "-m", "uav_lerobot.evaluation.cli"]
+POLICIES = "random,frontier" if frontier_available() else "random"
+SUMMARY_KEYS = {
+    "n_episodes",
+    "coverage_mean",
+    "coverage_std",
+    "coverage_ci95",
+    "time_mean",
+    "time_std",
+    "time_ci95",
+    "collision_rate",
+    "collision_ci95",
+    "success_rate",
+    "success_ci95",
+    "coverage_at",
+    "auc",
+    "auc_ci95",
+}
+EPISODE_KEYS = {
+    "policy",
+    "scene",
+    "start_index",
+    "start_pose",
+    "seed",
+    "coverage",
+    "time_s",
+    "collided",
+    "success",
+    "steps",
+    "return",
+    "rooms_entered",
+    "termination",
+    "coverage_at",
+    "auc",
+}
+
+
+def test_cli_run_writes_every_output(tmp_path):
+    out = tmp_path / "eval"
+    args = [f"--policy={POLICIES}", "--scenes=tiny", "--starts=2", "--time-limit-s=30"]
+    proc = subprocess.run(
+        [*CLI, *args, f"--output-dir={out}"], capture_output=True, text=True, timeout=300
+    )
+    assert proc.returncode == 0, proc.stderr
+    policies = POLICIES.split(",")
+    assert "| algorithm | scene | coverage % | time s | collision % | success % |" in proc.stdout
+
+    results = json.loads((out / "results.json").read_text())
+    assert results["complete"] is True
+    assert results["scenes"] == ["tiny"] and results["starts"] == {"tiny": [0, 7]}
+    assert results["coverage_times"] == [30.0]
+    assert results["config"]["time_limit_s"] == 30.0
+    assert [p["name"] for p in results["policies"]] == policies
+    for policy in policies:
+        summary = results["results"][policy]["tiny"]
+        assert set(summary) >= SUMMARY_KEYS and summary["n_episodes"] == 2
+        assert 0.0 <= summary["coverage_mean"] <= 100.0
+        assert set(summary["coverage_at"]) == {"30"}
+        assert results["overall"][policy]["n_episodes"] == 2
+    episodes = results["episodes"]
+    assert len(episodes) == 2 * len(policies)
+    assert all(set(e) >= EPISODE_KEYS for e in episodes)
+    assert [(e["policy"], e["start_index"]) for e in episodes] == [
+        (p, s) for p in policies for s in (0, 7)
+    ]
+    for e in episodes:
+        assert 0 < e["time_s"] <= 30.0 and e["steps"] == round(e["time_s"] * 4)
+        assert e["termination"] in ("collision", "success", "timeout")
+        assert e["success"] == (e["coverage"] >= 80.0)
+
+    with (out / "results.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert [(r["policy"], r["scene"]) for r in rows] == [
+        (p, s) for p in policies for s in ("tiny", "all")
+    ]
+    assert {"coverage_mean", "coverage_std", "success_ci95_low", "coverage_at_30s", "auc"} <= set(
+        rows[0]
+    )
+    with (out / "episodes.csv").open() as f:
+        assert len(list(csv.DictReader(f))) == len(episodes)
+    md = (out / "results.md").read_text()
+    assert all(f"| {p} | tiny | " in md for p in policies)
+    for png in ["coverage_by_scene.png", *(f"visitation/{p}__tiny.png" for p in policies)]:
+        img = cv2.imread(str(out / png))
+        assert img is not None and img.shape[0] > 100 and img.shape[1] > 100, png
+
+
+def _run(tmp_path: Path, workers: int):
+    cfg = EvalConfig(
+        policy=PolicyArgs(name=POLICIES),
+        scenes="tiny",
+        starts=3,
+        time_limit_s=30.0,
+        workers=workers,
+        progress=False,
+        output_dir=str(tmp_path / f"w{workers}"),
+    )
+    return evaluate(plan_evaluation(cfg))
+
+
+def test_results_do_not_depend_on_the_worker_count(tmp_path):
+    one, two = _run(tmp_path, 1), _run(tmp_path, 2)
+    assert one.complete and two.complete
+    assert [r.to_dict() for r in one.records] == [r.to_dict() for r in two.records]
+    assert len({r.seed for r in one.records}) == 3  # one seed per start, shared by policies
+    assert one.visitation.keys() == two.visitation.keys()
+    for key, vmap in one.visitation.items():
+        assert np.array_equal(vmap.visited, two.visitation[key].visited)
+        assert np.array_equal(vmap.observed, two.visitation[key].observed)
+
+
+@pytest.mark.skipif(not frontier_available(), reason="needs the frontier expert (long episodes)")
+def test_ctrl_c_stops_the_workers_and_keeps_finished_episodes(tmp_path):
+    out = tmp_path / "eval"
+    # 180 random episodes (seconds each) come first, then 180 frontier ones (a minute or more
+    # of sim time each): the run is far from over at the first finished episode.
+    args = ["--policy=random,frontier", "--scenes=test_A,test_B,test_C", "--workers=2"]
+    proc = subprocess.Popen(
+        [*CLI, *args, f"--output-dir={out}"], stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
+    stderr = bytearray()
+
+    def read() -> None:
+        for chunk in iter(lambda: proc.stderr.read1(256), b""):
+            stderr.extend(chunk)
+
+    reader = threading.Thread(target=read)
+    reader.start()
+    deadline = time.monotonic() + 120
+    while not re.search(rb"[1-9]\d*/360", stderr) and time.monotonic() < deadline:
+        assert proc.poll() is None, stderr.decode(errors="replace")
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    proc.wait(timeout=60)
+    reader.join(timeout=10)
+    err = stderr.decode(errors="replace")
+    assert proc.returncode == 130, err
+    match = re.search(r"interrupted after (\d+) of 360 episodes", err)
+    assert match and "Traceback" not in err, err
+    results = json.loads((out / "results.json").read_text())
+    assert results["complete"] is False
+    assert len(results["episodes"]) == int(match.group(1)) >= 1
+    assert "Interrupted" in (out / "results.md").read_text()
+
+
+@pytest.mark.slow
+def test_recording_saves_every_rollout_as_a_lerobot_dataset(tmp_path):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from uav_lerobot.data.features import DEPTH_KEY, POSE_KEY
+    from uav_lerobot.data.provenance import episode_provenance
+    from uav_lerobot.evaluation.cli import main
+
+    root = tmp_path / "dataset"
+    args = ["--policy=random", "--scenes=tiny", "--starts=3", "--time-limit-s=10"]
+    rec = ["--record-repo-id=local/eval_rollouts", f"--record-root={root}", "--progress=false"]
+    assert main([*args, *rec, f"--output-dir={tmp_path / 'eval'}"]) == 0
+    results = json.loads((tmp_path / "eval" / "results.json").read_text())
+    ds = LeRobotDataset("local/eval_rollouts", root=root)
+    assert ds.num_episodes == 3
+    assert ds.num_frames == sum(e["steps"] for e in results["episodes"])
+    assert DEPTH_KEY in ds.features and POSE_KEY in ds.features
+    prov = episode_provenance(root)
+    assert [p["start_index"] for p in prov] == [0, 4, 7]
+    assert all(p["expert"] == "random" and p["scene"] == "tiny" for p in prov)
+    assert [p["seed"] for p in prov] == [e["seed"] for e in results["episodes"]]
+    # A second run into the same dataset is refused unless asked to append.
+    assert main([*args, *rec, f"--output-dir={tmp_path / 'eval2'}"]) == 2
+    resume = [*rec, "--record-resume=true"]
+    assert main([*args, *resume, f"--output-dir={tmp_path / 'eval3'}"]) == 0
+    assert LeRobotDataset("local/eval_rollouts", root=root).num_episodes == 6

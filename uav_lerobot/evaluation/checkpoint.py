@@ -1,0 +1,200 @@
+"""Loading a LeRobot checkpoint (``pretrained_model/``, type ``uav_bc``/``uav_sac``) as a pilot.
+
+The loader follows LeRobot's documented API: ``PreTrainedConfig.from_pretrained`` resolves the
+config class from ``config.json``'s ``type`` (plugins are imported first with
+``register_third_party_plugins``), ``get_policy_class(type).from_pretrained`` loads the weights,
+and ``make_pre_post_processors(config, pretrained_path=...)`` reloads the saved processor
+pipelines. At each step the env observation dict becomes ``observation.<key>`` float32 tensors
+with a batch dimension, shaped like the config's input features; the preprocessor, the policy's
+``select_action`` and the postprocessor then give the ``(forward, yaw_rate)`` action.
+
+torch and LeRobot are imported lazily: the built-in baselines never pay for them.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from uav_lerobot.envs.observations import ALL_KEYS, resolve_observation_keys
+from uav_lerobot.experts.base import ScriptedPilot
+
+if TYPE_CHECKING:
+    import torch
+
+    from uav_lerobot.envs.explore_env import ExploreEnv
+
+#: Policy types ``uav-eval`` can drive (their observations are this project's env keys).
+SUPPORTED_POLICY_TYPES: tuple[str, ...] = ("uav_bc", "uav_sac")
+OBS_PREFIX = "observation."
+_PREPROCESSOR_FILE = "policy_preprocessor.json"
+_PLUGIN_HINT = (
+    "is the lerobot_policy_uav plugin installed? (pip install -e policies/lerobot_policy_uav)"
+)
+
+
+class CheckpointError(ValueError):
+    """A checkpoint cannot be evaluated; ``str(err)`` says why (one line, for the user)."""
+
+
+def read_checkpoint_config(path: str | Path) -> dict[str, Any]:
+    """``config.json`` of the checkpoint folder ``path``, checked for a supported ``type``.
+
+    Raises ``FileNotFoundError`` (no folder / no config.json) or :class:`CheckpointError`
+    (bad JSON, missing or unsupported type), each naming the file.
+    """
+    path = Path(path)
+    if not path.is_dir():
+        raise FileNotFoundError(
+            f"policy checkpoint {path} is not a directory (expected a LeRobot pretrained_model/)"
+        )
+    config_file = path / "config.json"
+    if not config_file.is_file():
+        raise FileNotFoundError(
+            f"{config_file} not found: --policy.path must be a LeRobot pretrained_model/ folder"
+        )
+    try:
+        config = json.loads(config_file.read_text())
+    except json.JSONDecodeError as e:
+        raise CheckpointError(f"{config_file} is not valid JSON: {e}") from e
+    policy_type = config.get("type") if isinstance(config, dict) else None
+    if policy_type is None:
+        raise CheckpointError(f"{config_file} has no 'type' field: not a LeRobot policy config")
+    if policy_type not in SUPPORTED_POLICY_TYPES:
+        raise CheckpointError(
+            f"{config_file}: policy type {policy_type!r} is not supported by uav-eval "
+            f"(supported: {', '.join(SUPPORTED_POLICY_TYPES)})"
+        )
+    return config
+
+
+def checkpoint_observations(config: Mapping[str, Any]) -> tuple[str, ...]:
+    """The env observation keys a checkpoint needs: its config's ``observations`` set (``O4``,
+    a key list...) or else the ``observation.<key>`` names of its ``input_features``."""
+    if config.get("observations"):
+        return resolve_observation_keys(config["observations"])
+    names = [k for k in config.get("input_features") or {} if k.startswith(OBS_PREFIX)]
+    keys = tuple(k.removeprefix(OBS_PREFIX) for k in names)
+    unknown = [k for k in keys if k not in ALL_KEYS]
+    if unknown or not keys:
+        raise CheckpointError(
+            f"cannot tell the checkpoint's observations: input features {names} "
+            f"(env keys: {', '.join(ALL_KEYS)}) and no 'observations' field"
+        )
+    return resolve_observation_keys(keys)
+
+
+def checkpoint_summary(path: str | Path) -> tuple[str, tuple[str, ...]]:
+    """``(policy type, env observation keys)`` of a checkpoint, without importing LeRobot."""
+    config = read_checkpoint_config(path)
+    return config["type"], checkpoint_observations(config)
+
+
+def observation_batch(
+    obs: Mapping[str, np.ndarray], input_shapes: Mapping[str, tuple[int, ...]], device: str = "cpu"
+) -> dict[str, torch.Tensor]:
+    """Env observations as policy inputs: ``observation.<key>`` float32 tensors of shape
+    ``(1, *input_shapes[name])`` (the env array reshaped when only the layout differs, e.g.
+    a 48x64 depth image for a 1x48x64 feature). Raises :class:`CheckpointError` on a
+    missing key or an incompatible size."""
+    import torch
+
+    batch = {}
+    for name, shape in input_shapes.items():
+        key = name.removeprefix(OBS_PREFIX)
+        if key not in obs:
+            raise CheckpointError(
+                f"the policy needs {name!r} but the env gave only {', '.join(sorted(obs))}"
+            )
+        value = np.asarray(obs[key], dtype=np.float32)
+        if value.size != int(np.prod(shape)):
+            raise CheckpointError(
+                f"{name}: env observation of shape {value.shape} does not fit the policy's "
+                f"input shape {tuple(shape)}"
+            )
+        tensor = torch.from_numpy(np.ascontiguousarray(value.reshape(shape)))
+        batch[name] = tensor.unsqueeze(0).to(device)
+    return batch
+
+
+class CheckpointPilot(ScriptedPilot):
+    """A loaded LeRobot policy flying the drone through its pre/post-processor pipelines."""
+
+    kind = "policy"
+
+    def __init__(
+        self,
+        policy: Any,
+        preprocessor: Any,
+        postprocessor: Any,
+        input_shapes: Mapping[str, tuple[int, ...]],
+        device: str = "cpu",
+    ) -> None:
+        self.policy = policy
+        self.preprocessor = preprocessor
+        self.postprocessor = postprocessor
+        self.input_shapes = dict(input_shapes)
+        self.device = device
+
+    def reset(self, env: ExploreEnv) -> None:
+        """Clear the policy's action queue and the pipelines' state for a new episode."""
+        self.policy.reset()
+        self.preprocessor.reset()
+        self.postprocessor.reset()
+
+    def act(self, env: ExploreEnv, obs: dict[str, np.ndarray]) -> np.ndarray:
+        """``select_action`` on the converted observation; a float32 ``(forward, yaw_rate)``."""
+        import torch
+
+        batch = observation_batch(obs, self.input_shapes, self.device)
+        with torch.inference_mode():
+            action = self.postprocessor(self.policy.select_action(self.preprocessor(batch)))
+        return np.asarray(action.detach().cpu().numpy(), dtype=np.float32).reshape(-1)[:2]
+
+
+def _has_device_step(path: Path) -> bool:
+    config_file = path / _PREPROCESSOR_FILE
+    if not config_file.is_file():
+        return False
+    steps = json.loads(config_file.read_text()).get("steps", [])
+    return any(s.get("registry_name") == "device_processor" for s in steps)
+
+
+def load_checkpoint_pilot(path: str | Path, device: str = "cpu") -> CheckpointPilot:
+    """Load the LeRobot checkpoint folder ``path`` (``pretrained_model/``) as a pilot.
+
+    Reads ``config.json``'s ``type`` (``uav_bc`` or ``uav_sac``, else ``ValueError``), imports
+    the LeRobot plugins, loads config, weights and processors through ``lerobot.policies``, and
+    moves them to ``device``. Raises ``FileNotFoundError`` / :class:`CheckpointError` with the
+    reason.
+    """
+    path = Path(path)
+    read_checkpoint_config(path)
+    from lerobot.configs.policies import PreTrainedConfig
+    from lerobot.policies.factory import get_policy_class, make_pre_post_processors
+    from lerobot.utils.import_utils import register_third_party_plugins
+
+    register_third_party_plugins()
+    try:
+        config = PreTrainedConfig.from_pretrained(path)
+        policy_cls = get_policy_class(config.type)
+    except ValueError as e:
+        raise CheckpointError(f"cannot load the policy in {path}: {e}; {_PLUGIN_HINT}") from e
+    config.device = device
+    policy = policy_cls.from_pretrained(path, config=config)
+    policy.to(device)
+    policy.eval()
+    overrides = {"device_processor": {"device": device}} if _has_device_step(path) else {}
+    preprocessor, postprocessor = make_pre_post_processors(
+        config, pretrained_path=str(path), preprocessor_overrides=overrides
+    )
+    shapes = {
+        name: tuple(feature.shape)
+        for name, feature in config.input_features.items()
+        if name.startswith(OBS_PREFIX)
+    }
+    return CheckpointPilot(policy, preprocessor, postprocessor, shapes, device)

@@ -1,0 +1,182 @@
+"""``uav-eval``'s configuration (a draccus dataclass) and its validation into a run plan."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from uav_lerobot.evaluation.metrics import DEFAULT_COVERAGE_TIMES, report_times
+from uav_lerobot.evaluation.policies import PolicySpec, resolve_policies
+from uav_lerobot.evaluation.runner import EpisodeJob, RunSettings
+from uav_lerobot.scenes.catalog import TEST_SCENES, load_scene
+from uav_lerobot.scenes.spawns import evaluation_start_indices
+
+CONTROLLERS = ("ideal", "quadrotor")
+
+
+def _split(value: str | None) -> list[str]:
+    return [v.strip() for v in (value or "").split(",") if v.strip()]
+
+
+@dataclass
+class PolicyArgs:
+    """Which policies to evaluate (several are compared side by side)."""
+
+    # Built-in baselines, comma-separated: frontier, random. `--policy=frontier,random` works too.
+    # Default: frontier when no --policy.path is given.
+    name: str | None = None
+    # LeRobot checkpoint folder(s) (`pretrained_model/` of type uav_bc or uav_sac); repeat the
+    # flag or comma-separate to compare several.
+    path: str | None = None
+
+
+@dataclass
+class EvalConfig:
+    """Evaluate policies on the test floors with the thesis's protocol (15 positions x 4 yaws).
+
+    Example: uav-eval --policy=frontier,random --scenes=test_A,test_B,test_C --starts=60
+    Flags may be spelled with dashes or underscores (--time-limit-s / --time_limit_s).
+    --policy=X is short for --policy.name=X (not a config file, despite the line above);
+    --policy.path may be repeated. Outputs: results.json/.csv/.md, episodes.csv,
+    coverage_by_scene.png and visitation/<policy>__<scene>.png (see docs/evaluation.md).
+    """
+
+    policy: PolicyArgs = field(default_factory=PolicyArgs)
+    # Comma-separated scenes (catalog names, gen:<seed> or floor-plan .yaml paths).
+    scenes: str = ",".join(TEST_SCENES)
+    # Number of fixed evaluation starts per scene (default: all of them, 60 on the test floors);
+    # fewer picks an evenly spread subset.
+    starts: int | None = None
+    # Output folder (default outputs/eval/<timestamp>).
+    output_dir: str | None = None
+    # Observation set of the baselines (O1..O6, default O4); checkpoints use their config's.
+    observations: str | None = None
+    # Flight controller: ideal (kinematic, the thesis's) or quadrotor (dynamic).
+    controller: str = "ideal"
+    # Episode time limit (s of sim time).
+    time_limit_s: float = 1500.0
+    # Comma-separated times (s) at which the mean coverage is reported (those <= the limit).
+    coverage_times: str = ",".join(f"{t:g}" for t in DEFAULT_COVERAGE_TIMES)
+    # Worker processes (1: run in this process).
+    workers: int = 2
+    # Base seed; each episode's seed derives from it, the scene and the start index.
+    seed: int = 0
+    # Torch device of checkpoint policies.
+    device: str = "cpu"
+    # Frontier expert mode.
+    frontier_mode: str = "standard"
+    # Save every rollout into a LeRobot dataset with this repo id (all feature keys).
+    record_repo_id: str | None = None
+    # Root folder of that dataset (default: $HF_LEROBOT_HOME/<record_repo_id>, like uav-record).
+    record_root: str | None = None
+    # Append to an existing dataset there instead of refusing it.
+    record_resume: bool = False
+    # Show a progress bar.
+    progress: bool = True
+
+    def to_dict(self) -> dict[str, Any]:
+        """The configuration as a JSON-ready dict."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class EvalPlan:
+    """A validated configuration: policies, scenes, the start indices per scene and the jobs."""
+
+    config: EvalConfig
+    policies: tuple[PolicySpec, ...]
+    scenes: tuple[str, ...]
+    starts: dict[str, tuple[int, ...]]
+    coverage_times: tuple[float, ...]
+    output_dir: Path
+    record_root: Path | None  # where the rollouts are recorded; None: no recording
+
+    @property
+    def jobs(self) -> list[EpisodeJob]:
+        """Every (policy, scene, start) episode, policy-major."""
+        return [
+            EpisodeJob(p, scene, start)
+            for p in range(len(self.policies))
+            for scene in self.scenes
+            for start in self.starts[scene]
+        ]
+
+    def run_settings(self) -> RunSettings:
+        """What the workers need."""
+        c = self.config
+        return RunSettings(
+            policies=self.policies,
+            controller=c.controller,
+            time_limit_s=c.time_limit_s,
+            coverage_times=self.coverage_times,
+            seed=c.seed,
+            device=c.device,
+            record=self.record_root is not None,
+        )
+
+
+def _times(value: str) -> list[float]:
+    try:
+        return [float(t) for t in _split(value)]
+    except ValueError as e:
+        raise ValueError(f"--coverage_times must be comma-separated seconds, got {value!r}") from e
+
+
+def _record_root(cfg: EvalConfig) -> Path:
+    from uav_lerobot.data.recorder import default_root
+
+    assert cfg.record_repo_id is not None
+    root = Path(cfg.record_root) if cfg.record_root else default_root(cfg.record_repo_id)
+    if (root / "meta" / "info.json").is_file() and not cfg.record_resume:
+        raise ValueError(
+            f"a dataset already exists at {root}: pass --record_resume=true to append to it, "
+            "or choose another --record_repo_id/--record_root"
+        )
+    return root
+
+
+def plan_evaluation(cfg: EvalConfig) -> EvalPlan:
+    """Check ``cfg`` and resolve it; ``ValueError``/``FileNotFoundError`` say what is wrong."""
+    if cfg.workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {cfg.workers}")
+    if not cfg.time_limit_s > 0:
+        raise ValueError(f"--time_limit_s must be > 0, got {cfg.time_limit_s}")
+    if cfg.controller not in CONTROLLERS:
+        raise ValueError(
+            f"--controller must be one of {', '.join(CONTROLLERS)}, got {cfg.controller!r}"
+        )
+    if cfg.record_root is not None and cfg.record_repo_id is None:
+        raise ValueError("--record_root needs --record_repo_id")
+    names = _split(cfg.policy.name)
+    paths = _split(cfg.policy.path)
+    policies = resolve_policies(
+        names or ([] if paths else ["frontier"]), paths, cfg.observations, cfg.frontier_mode
+    )
+    scenes = tuple(dict.fromkeys(_split(cfg.scenes)))
+    if not scenes:
+        raise ValueError("--scenes is empty")
+    starts = {}
+    for scene in scenes:
+        plan = load_scene(scene)
+        if plan.evaluation_starts is None:
+            raise ValueError(f"scene '{scene}' has no fixed evaluation starts")
+        total = len(plan.evaluation_starts.poses())
+        n = total if cfg.starts is None else cfg.starts
+        if not 1 <= n <= total:
+            raise ValueError(f"--starts must be between 1 and {total} for scene '{scene}', got {n}")
+        starts[scene] = tuple(evaluation_start_indices(total, n))
+    output_dir = Path(cfg.output_dir or Path("outputs/eval") / time.strftime("%Y%m%d-%H%M%S"))
+    record_root = None
+    if cfg.record_repo_id is not None:
+        record_root = _record_root(cfg)
+    return EvalPlan(
+        config=cfg,
+        policies=tuple(policies),
+        scenes=scenes,
+        starts=starts,
+        coverage_times=report_times(_times(cfg.coverage_times), cfg.time_limit_s),
+        output_dir=output_dir,
+        record_root=record_root,
+    )

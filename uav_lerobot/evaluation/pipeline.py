@@ -1,0 +1,131 @@
+"""The evaluation pipeline: run a plan's episodes, aggregate them, write every output file."""
+
+from __future__ import annotations
+
+import contextlib
+import re
+import time
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+
+from uav_lerobot.data.recorder import DatasetRecorder
+from uav_lerobot.evaluation.config import EvalPlan
+from uav_lerobot.evaluation.plots import coverage_bar_chart, visitation_figure
+from uav_lerobot.evaluation.report import ALL_SCENES, EvaluationResult, write_reports
+from uav_lerobot.evaluation.runner import EpisodeOutput, run_jobs
+from uav_lerobot.evaluation.visitation import VisitationMap
+from uav_lerobot.scenes.catalog import load_scene
+from uav_lerobot.scenes.render import write_png
+
+COVERAGE_PNG = "coverage_by_scene.png"
+VISITATION_DIR = "visitation"
+
+
+def visitation_filename(policy: str, scene: str) -> str:
+    """File name (under ``visitation/``) of a policy's average visitation map on a scene."""
+    safe = re.sub(r"[^A-Za-z0-9_.-]+", "-", f"{policy}__{scene}").strip("-")
+    return f"{safe}.png"
+
+
+def collect(
+    plan: EvalPlan, outputs: Sequence[EpisodeOutput], complete: bool, wall_time_s: float
+) -> EvaluationResult:
+    """Gather finished episodes (in job order) into records and visitation maps."""
+    maps: dict[tuple[str, str], VisitationMap] = {}
+    for out in outputs:
+        key = (out.record.policy, out.record.scene)
+        vmap = maps.setdefault(key, VisitationMap(out.grid_spec))
+        vmap.add(out.visited.unpack(), out.observed.unpack(), out.record.start_pose)
+    return EvaluationResult(
+        plan=plan,
+        records=[o.record for o in outputs],
+        visitation=maps,
+        complete=complete,
+        wall_time_s=wall_time_s,
+    )
+
+
+@contextlib.contextmanager
+def _recorder(plan: EvalPlan) -> Iterator[DatasetRecorder | None]:
+    if plan.record_root is None:
+        yield None
+        return
+    cfg = plan.config
+    assert cfg.record_repo_id is not None
+    with DatasetRecorder(cfg.record_repo_id, plan.record_root, resume=cfg.record_resume) as rec:
+        yield rec
+
+
+def save_recording(recorder: DatasetRecorder, out: EpisodeOutput) -> int:
+    """Commit an episode's frames as the recorder's next episode, with provenance and outcome."""
+    if out.recording is None:
+        raise ValueError("the episode was run without recording")
+    for frame in out.recording.frames:
+        recorder.add_frame(frame)
+    r = out.record
+    return recorder.save_episode(
+        {
+            **out.recording.provenance,
+            "steps": r.steps,
+            "final_coverage": round(r.coverage / 100.0, 6),
+            "end": "truncated" if r.termination == "timeout" else "terminated",
+            "success": r.success,
+            "collided": r.collided,
+            "rooms_entered": r.rooms_entered,
+            "pilot": r.policy,
+        }
+    )
+
+
+def evaluate(plan: EvalPlan) -> EvaluationResult:
+    """Run every episode of ``plan`` (on ``plan.config.workers`` processes) and aggregate.
+
+    With recording, every rollout is committed to the dataset in job order as it comes.
+    After Ctrl-C the result holds the episodes that finished and ``complete`` is False.
+    """
+    start = time.perf_counter()
+    with _recorder(plan) as recorder:
+        outputs, complete = run_jobs(
+            plan.run_settings(),
+            plan.jobs,
+            plan.config.workers,
+            progress=plan.config.progress,
+            on_output=None if recorder is None else lambda out: save_recording(recorder, out),
+            ordered=recorder is not None,
+        )
+    return collect(plan, outputs, complete, time.perf_counter() - start)
+
+
+def write_figures(result: EvaluationResult, output_dir: Path) -> list[Path]:
+    """Write ``coverage_by_scene.png`` and ``visitation/<policy>__<scene>.png`` files."""
+    output_dir.mkdir(parents=True, exist_ok=True)
+    summaries = result.summaries()
+    coverage = {
+        policy: {
+            scene: (s.coverage.mean, s.coverage.std)
+            for scene, s in groups.items()
+            if scene != ALL_SCENES
+        }
+        for policy, groups in summaries.items()
+    }
+    n = len(result.records)
+    chart = coverage_bar_chart(
+        coverage,
+        result.plan.scenes,
+        title=f"Area coverage per scene, mean +/- std ({n} episodes)",
+    )
+    paths = [output_dir / COVERAGE_PNG]
+    write_png(chart, str(paths[0]))
+    (output_dir / VISITATION_DIR).mkdir(exist_ok=True)
+    for (policy, scene), vmap in result.visitation.items():
+        title = f"{policy} on {scene}: average over {vmap.n_episodes} episodes"
+        path = output_dir / VISITATION_DIR / visitation_filename(policy, scene)
+        write_png(visitation_figure(load_scene(scene), vmap, title), str(path))
+        paths.append(path)
+    return paths
+
+
+def write_outputs(result: EvaluationResult) -> list[Path]:
+    """Write the reports and figures into the plan's output folder; return the files."""
+    out = result.plan.output_dir
+    return write_reports(result, out) + write_figures(result, out)

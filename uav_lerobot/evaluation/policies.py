@@ -1,0 +1,154 @@
+"""What ``uav-eval`` can evaluate: built-in baselines and LeRobot checkpoints.
+
+A :class:`PolicySpec` is a picklable description (sent to worker processes); a worker turns it
+into a pilot factory with :func:`make_pilot_factory`, which builds one pilot per episode, seeded
+from the episode.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from uav_lerobot.envs.observations import resolve_observation_keys
+from uav_lerobot.evaluation.checkpoint import checkpoint_summary, load_checkpoint_pilot
+from uav_lerobot.experts.base import ScriptedPilot
+
+if TYPE_CHECKING:
+    from uav_lerobot.envs.explore_env import ExploreEnv
+    from uav_lerobot.experts.base import Pilot
+
+#: Built-in baselines accepted by ``--policy``.
+BUILTIN_POLICIES: tuple[str, ...] = ("frontier", "random")
+#: Observation set of the baselines unless ``--observations`` says otherwise.
+DEFAULT_OBSERVATIONS = "O4"
+_FRONTIER_MODULE = "uav_lerobot.experts.frontier"
+
+PilotFactory = Callable[[int], "Pilot"]
+
+
+@dataclass(frozen=True)
+class PolicySpec:
+    """One evaluated policy: its label in the outputs, kind and env observation keys."""
+
+    name: str
+    kind: str  # "frontier", "random" or "checkpoint"
+    observations: tuple[str, ...]
+    mode: str | None = None  # frontier expert mode
+    path: str | None = None  # checkpoint directory
+    policy_type: str | None = None  # checkpoint config.json "type"
+
+
+class RandomPilot(ScriptedPilot):
+    """Uniformly random actions over the action box (forward [0, 1], yaw rate [-1, 1]), seeded."""
+
+    kind = "random"
+
+    def __init__(self, seed: int | None = None) -> None:
+        self._rng = np.random.default_rng(seed)
+
+    def act(self, env: ExploreEnv, obs: dict[str, np.ndarray]) -> np.ndarray:
+        """A fresh uniform action; ignores the observation."""
+        return self._rng.uniform((0.0, -1.0), (1.0, 1.0)).astype(np.float32)
+
+
+def frontier_available() -> bool:
+    """Whether the frontier expert module exists in this checkout."""
+    return importlib.util.find_spec(_FRONTIER_MODULE) is not None
+
+
+def _checkpoint_label(path: Path, policy_type: str) -> str:
+    folder = path.parent if path.name == "pretrained_model" else path
+    return f"{policy_type}:{folder.name}"
+
+
+def resolve_policies(
+    names: Sequence[str],
+    paths: Sequence[str],
+    observations: str | None = None,
+    frontier_mode: str = "standard",
+) -> list[PolicySpec]:
+    """Specs for built-in baselines ``names`` then checkpoints ``paths``, with unique labels.
+
+    Baselines fly with ``observations`` (default O4; the frontier expert ignores them);
+    checkpoints with the set recorded in their config. The frontier expert runs in
+    ``frontier_mode`` (labelled ``frontier_<mode>`` unless ``standard``). Raises ``ValueError``
+    for unknown baselines or modes, unreadable checkpoints or unsupported policy types, and
+    when nothing is given.
+    """
+    if not names and not paths:
+        raise ValueError("no policy given: use --policy=frontier,random and/or --policy.path=DIR")
+    unknown = [n for n in names if n not in BUILTIN_POLICIES]
+    if unknown:
+        raise ValueError(
+            f"unknown policy {', '.join(map(repr, unknown))}: built-in baselines are "
+            f"{', '.join(BUILTIN_POLICIES)}; use --policy.path=DIR for a LeRobot checkpoint"
+        )
+    if "frontier" in names:
+        if not frontier_available():
+            raise ValueError(f"the frontier expert ({_FRONTIER_MODULE}) is not in this checkout")
+        from uav_lerobot.experts.frontier import MODES
+
+        if frontier_mode not in MODES:
+            raise ValueError(
+                f"unknown frontier mode {frontier_mode!r}: use one of {', '.join(MODES)}"
+            )
+    keys = resolve_observation_keys(observations or DEFAULT_OBSERVATIONS)
+    specs = []
+    for name in dict.fromkeys(names):
+        if name == "frontier":
+            label = name if frontier_mode == "standard" else f"{name}_{frontier_mode}"
+            specs.append(PolicySpec(label, name, keys, mode=frontier_mode))
+        else:
+            specs.append(PolicySpec(name, name, keys))
+    for raw in paths:
+        path = Path(raw)
+        policy_type, ckpt_keys = checkpoint_summary(path)
+        specs.append(
+            PolicySpec(
+                name=_checkpoint_label(path, policy_type),
+                kind="checkpoint",
+                observations=ckpt_keys,
+                path=str(path),
+                policy_type=policy_type,
+            )
+        )
+    seen: dict[str, int] = {}
+    unique = []
+    for spec in specs:
+        seen[spec.name] = seen.get(spec.name, 0) + 1
+        if seen[spec.name] > 1:
+            spec = PolicySpec(**{**spec.__dict__, "name": f"{spec.name}#{seen[spec.name]}"})
+        unique.append(spec)
+    return unique
+
+
+def make_pilot_factory(spec: PolicySpec, device: str = "cpu") -> PilotFactory:
+    """A function ``seed -> Pilot`` giving a fresh (or freshly reset) pilot per episode.
+
+    Checkpoints are loaded once; each call re-seeds torch so sampling policies are
+    reproducible per episode.
+    """
+    if spec.kind == "random":
+        return RandomPilot
+    if spec.kind == "frontier":
+        from uav_lerobot.experts.frontier import FrontierExpert
+
+        mode = spec.mode or "standard"
+        return lambda seed: FrontierExpert(mode=mode, seed=seed)
+    if spec.kind == "checkpoint":
+        import torch
+
+        pilot = load_checkpoint_pilot(spec.path, device=device)
+
+        def reseeded(seed: int) -> Pilot:
+            torch.manual_seed(seed)
+            return pilot
+
+        return reseeded
+    raise ValueError(f"unknown policy kind {spec.kind!r}")

@@ -1,0 +1,195 @@
+"""Evaluation results and their files: ``results.json``, ``results.csv``, ``episodes.csv``,
+``results.md`` (tables laid out like the thesis's Tables 7.7-7.9)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+from typing import Any
+
+from uav_lerobot.evaluation.config import EvalPlan
+from uav_lerobot.evaluation.metrics import EpisodeRecord, GroupSummary, format_time, summarize
+from uav_lerobot.evaluation.visitation import VisitationMap
+
+#: Name of the pooled group (all scenes of a policy) in the tables.
+ALL_SCENES = "all"
+RESULTS_JSON = "results.json"
+RESULTS_CSV = "results.csv"
+EPISODES_CSV = "episodes.csv"
+RESULTS_MD = "results.md"
+
+
+@dataclass
+class EvaluationResult:
+    """What an evaluation produced: the plan, the episodes in job order and the visitation maps."""
+
+    plan: EvalPlan
+    records: list[EpisodeRecord]
+    visitation: dict[tuple[str, str], VisitationMap] = field(default_factory=dict)
+    complete: bool = True
+    wall_time_s: float = 0.0
+
+    def summaries(self) -> dict[str, dict[str, GroupSummary]]:
+        """Per policy: per scene (in plan order, only those with episodes) and pooled (``all``)."""
+        out: dict[str, dict[str, GroupSummary]] = {}
+        for spec in self.plan.policies:
+            mine = [r for r in self.records if r.policy == spec.name]
+            groups = {}
+            for scene in self.plan.scenes:
+                episodes = [r for r in mine if r.scene == scene]
+                if episodes:
+                    groups[scene] = summarize(episodes)
+            if mine:
+                groups[ALL_SCENES] = summarize(mine)
+            out[spec.name] = groups
+        return out
+
+
+def _package_version() -> str:
+    try:
+        return version("uav-lerobot")
+    except PackageNotFoundError:
+        return "unknown"
+
+
+def results_dict(result: EvaluationResult) -> dict[str, Any]:
+    """The ``results.json`` document (schema in docs/evaluation.md)."""
+    plan = result.plan
+    summaries = result.summaries()
+    return {
+        "format": "uav-eval/1",
+        "uav_lerobot_version": _package_version(),
+        "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "complete": result.complete,
+        "wall_time_s": result.wall_time_s,
+        "config": plan.config.to_dict(),
+        "policies": [asdict(p) for p in plan.policies],
+        "scenes": list(plan.scenes),
+        "starts": {s: list(v) for s, v in plan.starts.items()},
+        "coverage_times": [float(t) for t in plan.coverage_times],
+        "results": {
+            policy: {scene: s.to_dict() for scene, s in groups.items() if scene != ALL_SCENES}
+            for policy, groups in summaries.items()
+        },
+        "overall": {
+            policy: groups[ALL_SCENES].to_dict()
+            for policy, groups in summaries.items()
+            if ALL_SCENES in groups
+        },
+        "episodes": [r.to_dict() for r in result.records],
+    }
+
+
+def _csv_row(policy: str, scene: str, s: GroupSummary) -> dict[str, Any]:
+    d = s.to_dict()
+    row: dict[str, Any] = {"policy": policy, "scene": scene}
+    for key, value in d.items():
+        if key == "coverage_at":
+            row.update({f"coverage_at_{t}s": v for t, v in value.items()})
+        elif isinstance(value, list):
+            row[f"{key}_low"], row[f"{key}_high"] = value
+        else:
+            row[key] = value
+    return row
+
+
+def _write_csv(path: Path, rows: Sequence[dict[str, Any]]) -> None:
+    fields = list(dict.fromkeys(k for row in rows for k in row))
+    with path.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=fields)
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def _episode_row(r: EpisodeRecord) -> dict[str, Any]:
+    d = r.to_dict()
+    x, y, yaw = d.pop("start_pose")
+    at = d.pop("coverage_at")
+    return {**d, "start_x": x, "start_y": y, "start_yaw": yaw} | {
+        f"coverage_at_{t}s": v for t, v in at.items()
+    }
+
+
+def _pm(mean: float, std: float) -> str:
+    return f"{mean:.1f} ± {std:.1f}"
+
+
+def _ci(ci: tuple[float, float]) -> str:
+    return f"[{ci[0]:.1f}, {ci[1]:.1f}]"
+
+
+def markdown_report(result: EvaluationResult) -> str:
+    """``results.md``: the thesis-style table, then coverage over time and 95 % intervals."""
+    plan, c = result.plan, result.plan.config
+    summaries = result.summaries()
+    scenes = [*plan.scenes, ALL_SCENES] if len(plan.scenes) > 1 else list(plan.scenes)
+    n_starts = ", ".join(f"{s}: {len(v)}" for s, v in plan.starts.items())
+    lines = [
+        "# uav-eval results",
+        "",
+        f"Policies: {', '.join(p.name for p in plan.policies)}. Scenes: {', '.join(plan.scenes)}. "
+        f"Starts per scene: {n_starts}. Time limit {c.time_limit_s:g} s, controller "
+        f"{c.controller}, seed {c.seed}. {len(result.records)} episodes in "
+        f"{result.wall_time_s:.0f} s wall time.",
+        "",
+    ]
+    if not result.complete:
+        lines += ["**Interrupted: partial results (not every episode ran).**", ""]
+    lines += [
+        "Mean ± std over episodes; success = final coverage >= 80 %.",
+        "",
+        "| algorithm | scene | coverage % | time s | collision % | success % |",
+        "|---|---|---|---|---|---|",
+    ]
+    rows = [
+        (scene, p, summaries[p][scene])
+        for scene in scenes
+        for p in summaries
+        if scene in summaries[p]
+    ]
+    for scene, policy, s in rows:
+        lines.append(
+            f"| {policy} | {scene} | {_pm(s.coverage.mean, s.coverage.std)} | "
+            f"{_pm(s.time.mean, s.time.std)} | {s.collision.rate:.1f} | {s.success.rate:.1f} |"
+        )
+    times = [format_time(t) for t in plan.coverage_times]
+    lines += [
+        "",
+        "## Coverage over time and 95 % confidence intervals",
+        "",
+        "Coverage % at each time (an ended episode keeps its final coverage); AUC = coverage "
+        "averaged over [0, time limit]. Intervals: mean ± 1.96 std/√n, Wilson for rates.",
+        "",
+        "| algorithm | scene | n | "
+        + " | ".join(f"cov @ {t} s" for t in times)
+        + " | AUC % | coverage CI | time CI | collision CI | success CI |",
+        "|---|---|---|" + "---|" * (len(times) + 5),
+    ]
+    for scene, policy, s in rows:
+        at = " | ".join(f"{s.coverage_at[t]:.1f}" for t in plan.coverage_times)
+        lines.append(
+            f"| {policy} | {scene} | {s.n_episodes} | {at} | {s.auc.mean:.1f} | "
+            f"{_ci(s.coverage.ci95)} | {_ci(s.time.ci95)} | {_ci(s.collision.ci95)} | "
+            f"{_ci(s.success.ci95)} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def write_reports(result: EvaluationResult, output_dir: Path) -> list[Path]:
+    """Write ``results.json``, ``results.csv``, ``episodes.csv`` and ``results.md``."""
+    output_dir.mkdir(parents=True, exist_ok=True)
+    paths = [output_dir / n for n in (RESULTS_JSON, RESULTS_CSV, EPISODES_CSV, RESULTS_MD)]
+    paths[0].write_text(json.dumps(results_dict(result), indent=2) + "\n")
+    summaries = result.summaries()
+    _write_csv(
+        paths[1],
+        [_csv_row(p, scene, s) for p, groups in summaries.items() for scene, s in groups.items()],
+    )
+    _write_csv(paths[2], [_episode_row(r) for r in result.records])
+    paths[3].write_text(markdown_report(result))
+    return paths

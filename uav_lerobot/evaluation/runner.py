@@ -1,0 +1,307 @@
+"""Running evaluation episodes: one job per (policy, scene, start), in-process or on a pool.
+
+Every episode is seeded from (base seed, scene, start index) only, and each job builds its
+pilot afresh (checkpoints are loaded once per worker and reset), so results do not depend on
+the worker count or on which worker ran which job. Workers ignore SIGINT; the parent catches
+Ctrl-C, terminates the pool and returns what finished.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import signal
+import zlib
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+from tqdm import tqdm
+
+from uav_lerobot.data.features import frame_from_step
+from uav_lerobot.data.provenance import provenance_task
+from uav_lerobot.data.recorder import DEFAULT_TASK
+from uav_lerobot.envs.explore_env import ExploreEnv
+from uav_lerobot.evaluation.metrics import EpisodeRecord, coverage_curve_stats
+from uav_lerobot.evaluation.policies import PilotFactory, PolicySpec, make_pilot_factory
+from uav_lerobot.evaluation.visitation import PackedMask, observed_mask, swept_mask
+from uav_lerobot.mapping.grid import GridSpec
+from uav_lerobot.sim.spec import DEFAULT_DRONE
+
+
+@dataclass(frozen=True)
+class EpisodeJob:
+    """One episode to run: the policy's index in the run's policy list, scene and start."""
+
+    policy_index: int
+    scene: str
+    start_index: int
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    """Everything a worker needs to run jobs (picklable)."""
+
+    policies: tuple[PolicySpec, ...]
+    controller: str = "ideal"
+    time_limit_s: float = 1500.0
+    coverage_times: tuple[float, ...] = (1500.0,)
+    seed: int = 0
+    device: str = "cpu"
+    record: bool = False  # keep every frame (envs then give all observation keys)
+
+
+@dataclass(frozen=True)
+class Recording:
+    """An episode's dataset frames (``frame_from_step`` dicts) and its provenance."""
+
+    frames: list[dict[str, Any]]
+    provenance: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class EpisodeOutput:
+    """A finished episode: its record, its swept / observed cells on the world grid, and its
+    frames when recording."""
+
+    job: EpisodeJob
+    record: EpisodeRecord
+    grid_spec: GridSpec
+    visited: PackedMask
+    observed: PackedMask
+    recording: Recording | None = None
+
+
+def episode_seed(base_seed: int, scene: str, start_index: int) -> int:
+    """The seed of the episode on ``scene`` from start ``start_index`` (any policy)."""
+    return zlib.crc32(f"{base_seed}:{scene}:{start_index}".encode()) & 0x7FFFFFFF
+
+
+def _termination(info: dict) -> str:
+    if info["collided"]:
+        return "collision"
+    return "success" if info["is_success"] else "timeout"
+
+
+def run_episode(
+    env: ExploreEnv,
+    pilot_factory: PilotFactory,
+    policy: str,
+    scene: str,
+    start_index: int,
+    seed: int,
+    coverage_times: Sequence[float],
+    provenance: dict[str, Any] | None = None,
+) -> tuple[EpisodeRecord, list[tuple[float, float]], Recording | None]:
+    """Fly one episode from evaluation start ``start_index`` of ``scene`` to its end.
+
+    Returns the episode's record, its trajectory (drone positions, one per step) and, when
+    ``provenance`` is given (the env must give every observation key), its dataset frames
+    with the provenance completed by scene, seed and spawn pose.
+    """
+    obs, info = env.reset(seed=seed, options={"scene": scene, "spawn": start_index})
+    start_pose = tuple(float(v) for v in env.runtime.evaluation_start(start_index))
+    recording = None
+    if provenance is not None:
+        spawn = [round(float(v), 4) for v in info["pose"]]
+        prov = {**provenance, "scene": scene, "seed": seed, "spawn": spawn}
+        recording = Recording([], prov)
+        task = provenance_task(DEFAULT_TASK, prov)
+    pilot = pilot_factory(seed)
+    pilot.reset(env)
+    coverages = [info["coverage"]]
+    total_return = 0.0
+    done = False
+    while not done:
+        action = pilot.act(env, obs)
+        next_obs, reward, terminated, truncated, next_info = env.step(action)
+        done = terminated or truncated
+        if recording is not None:
+            recording.frames.append(
+                frame_from_step(
+                    obs,
+                    action,
+                    reward,
+                    done=done,
+                    success=bool(next_info["is_success"]),
+                    info=info,
+                    truncated=truncated and not terminated,
+                    task=task,
+                )
+            )
+        total_return += reward
+        coverages.append(next_info["coverage"])
+        obs, info = next_obs, next_info
+    pilot.close()
+    at, auc = coverage_curve_stats(
+        [100.0 * c for c in coverages], env.clock.policy_dt, env.time_limit_s, coverage_times
+    )
+    record = EpisodeRecord(
+        policy=policy,
+        scene=scene,
+        start_index=start_index,
+        start_pose=start_pose,
+        seed=seed,
+        coverage=100.0 * info["coverage"],
+        time_s=float(info["time_s"]),
+        collided=bool(info["collided"]),
+        success=bool(info["is_success"]),
+        steps=len(coverages) - 1,
+        episode_return=float(total_return),
+        rooms_entered=int(info["rooms_entered"]),
+        termination=_termination(info),
+        coverage_at=at,
+        auc=auc,
+    )
+    return record, list(env.trajectory), recording
+
+
+@dataclass
+class EpisodeWorker:
+    """Runs jobs with envs cached per (scene, observation keys) and pilot factories per policy."""
+
+    settings: RunSettings
+    _envs: dict[tuple[str, tuple[str, ...]], ExploreEnv] = field(default_factory=dict)
+    _factories: dict[int, PilotFactory] = field(default_factory=dict)
+
+    def _env(self, scene: str, keys: tuple[str, ...]) -> ExploreEnv:
+        observations = "all" if self.settings.record else keys
+        env = self._envs.get((scene, keys))
+        if env is None:
+            env = ExploreEnv(
+                scene=scene,
+                observations=observations,
+                controller=self.settings.controller,
+                time_limit_s=self.settings.time_limit_s,
+            )
+            self._envs[(scene, keys)] = env
+        return env
+
+    def _factory(self, index: int) -> PilotFactory:
+        if index not in self._factories:
+            s = self.settings
+            self._factories[index] = make_pilot_factory(s.policies[index], s.device)
+        return self._factories[index]
+
+    def run(self, job: EpisodeJob) -> EpisodeOutput:
+        """Run one job and summarise it."""
+        spec = self.settings.policies[job.policy_index]
+        env = self._env(job.scene, spec.observations)
+        s = self.settings
+        seed = episode_seed(s.seed, job.scene, job.start_index)
+        provenance = None
+        if s.record:
+            provenance = {
+                "expert": spec.name,
+                "mode": spec.mode,
+                "controller": s.controller,
+                "source": "uav-eval",
+                "start_index": job.start_index,
+            }
+        record, trajectory, recording = run_episode(
+            env,
+            self._factory(job.policy_index),
+            spec.name,
+            job.scene,
+            job.start_index,
+            seed,
+            s.coverage_times,
+            provenance,
+        )
+        grid = env.runtime.grid
+        visited = swept_mask(grid.spec, trajectory, DEFAULT_DRONE.half_size[0])
+        return EpisodeOutput(
+            job=job,
+            record=record,
+            grid_spec=grid.spec,
+            visited=PackedMask.pack(visited),
+            observed=PackedMask.pack(observed_mask(grid.states)),
+            recording=recording,
+        )
+
+    def close(self) -> None:
+        """Close the cached envs."""
+        for env in self._envs.values():
+            env.close()
+        self._envs.clear()
+
+
+_WORKER: EpisodeWorker | None = None
+
+
+def _init_worker(settings: RunSettings) -> None:
+    """Pool initializer: ignore Ctrl-C (the parent handles it), keep torch to one thread per
+    worker when a checkpoint runs, and build this worker's state."""
+    global _WORKER
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if any(p.kind == "checkpoint" for p in settings.policies):
+        import torch
+
+        torch.set_num_threads(1)
+    _WORKER = EpisodeWorker(settings)
+
+
+def _run_in_worker(job: EpisodeJob) -> EpisodeOutput:
+    assert _WORKER is not None, "worker not initialised"
+    return _WORKER.run(job)
+
+
+def _outputs(
+    settings: RunSettings, jobs: Sequence[EpisodeJob], workers: int, ordered: bool
+) -> Iterator[EpisodeOutput]:
+    if workers == 1:
+        worker = EpisodeWorker(settings)
+        try:
+            yield from map(worker.run, jobs)
+        finally:
+            worker.close()
+        return
+    pool = mp.get_context("spawn").Pool(workers, initializer=_init_worker, initargs=(settings,))
+    try:
+        imap = pool.imap if ordered else pool.imap_unordered
+        yield from imap(_run_in_worker, jobs, chunksize=1)
+        pool.close()
+    finally:
+        pool.terminate()
+        pool.join()
+
+
+def run_jobs(
+    settings: RunSettings,
+    jobs: Sequence[EpisodeJob],
+    workers: int = 2,
+    progress: bool = True,
+    on_output: Callable[[EpisodeOutput], None] | None = None,
+    ordered: bool = False,
+) -> tuple[list[EpisodeOutput], bool]:
+    """Run ``jobs`` on ``workers`` processes (1: in this process) with a progress bar.
+
+    Returns the finished episodes in job order, without their recordings, and whether all of
+    them finished (False after Ctrl-C, which stops the workers and keeps what was done).
+    ``on_output`` sees each episode, recording included, as it finishes, or in job order if
+    ``ordered``.
+    """
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    order = {job: i for i, job in enumerate(jobs)}
+    done: list[EpisodeOutput] = []
+    bar = tqdm(
+        total=len(jobs), desc="episodes", unit="ep", disable=not progress, dynamic_ncols=True
+    )
+    complete = True
+    outputs = _outputs(settings, jobs, min(workers, len(jobs)), ordered)
+    try:
+        for out in outputs:
+            if on_output is not None:
+                on_output(out)
+            done.append(replace(out, recording=None))
+            bar.set_postfix_str(
+                f"{out.record.policy} {out.record.scene} {out.record.coverage:.0f}%"
+            )
+            bar.update()
+    except KeyboardInterrupt:
+        complete = False
+    finally:
+        outputs.close()
+        bar.close()
+    done.sort(key=lambda o: order[o.job])
+    return done, complete
