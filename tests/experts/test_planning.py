@@ -23,7 +23,6 @@ from uav_lerobot.experts.planning import (
     step_costs,
     unknown_directions,
     viewpoints,
-    wall_mask,
     wavefront,
 )
 from uav_lerobot.mapping.cells import CellState
@@ -44,11 +43,9 @@ def room_with_wall(gap: bool = True) -> np.ndarray:
 
 
 def costs_for(g: np.ndarray, profile: CostProfile | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Step costs and wall clearance of grid ``g``, as the expert computes them."""
-    clearance = clearance_map(wall_mask(g), RES)
-    return step_costs(clearance, clearance_map(g != FREE, RES), profile or CostProfile(), RES), (
-        clearance
-    )
+    """Step costs and clearance of grid ``g``, as the expert computes them."""
+    clearance = clearance_map(g != FREE, RES)
+    return step_costs(clearance, profile or CostProfile(), RES), clearance
 
 
 def test_planning_states_fills_pin_holes_not_wall_insides() -> None:
@@ -72,15 +69,6 @@ def test_clearance_is_euclidean_distance_to_blocked_cells() -> None:
     assert np.isinf(clearance_map(np.zeros((3, 3), bool), RES)).all()
 
 
-def test_wall_mask_adds_unknown_cells_next_to_walls_only() -> None:
-    g = np.full((20, 20), UNK, dtype=np.uint8)
-    g[:, :10] = FREE
-    g[5, 4:10] = OCC  # a wall face ending where the unexplored part begins
-    walls = wall_mask(g)
-    assert walls[5, 4] and walls[5, 11] and walls[7, 11]  # OCCUPIED, UNKNOWN within 2 cells
-    assert not walls[5, 12] and not walls[15, 15] and not walls[10, 3]
-
-
 def test_inflation_removes_cells_near_walls_and_unknown() -> None:
     g = room_with_wall()
     g[30:40, 40:60] = UNK
@@ -88,8 +76,6 @@ def test_inflation_removes_cells_near_walls_and_unknown() -> None:
     profile = CostProfile()
     assert np.isinf(cost[clearance < profile.min_clearance]).all()
     assert np.isinf(cost[g != FREE]).all()
-    near_unknown = clearance_map(g != FREE, RES) < profile.unknown_clearance
-    assert np.isinf(cost[near_unknown]).all()
     assert np.isfinite(cost[20, 15])
     # Nearer obstacles cost more; the challenging profile's wall hugging reverses that far out.
     assert cost[20, 15] < cost[20, 26]
@@ -155,13 +141,17 @@ def test_viewpoints_see_frontier_from_its_free_side() -> None:
     free = g == FREE
     cost, _ = costs_for(g)
     field = wavefront(cost, (5, 15))
-    price, view = viewpoints(field, free, cells, directions, 15, (0.0, 0.35, -0.35), 0.1)
+    price, view = viewpoints(field, free, free, cells, directions, 15, (0.0, 0.35, -0.35), 0.1)
     assert np.isfinite(price[0])
     assert view[0, 0] < 19  # south of the frontier, the side it is seen from
     blocked = free.copy()
     blocked[18, :] = False  # a wall right behind the frontier cell: no line of sight
-    price, _ = viewpoints(field, blocked, cells, directions, 15, (0.0,), 0.1)
+    price, _ = viewpoints(field, blocked, free, cells, directions, 15, (0.0,), 0.1)
     assert np.isinf(price[0])
+    far = free.copy()
+    far[12:, :] = False  # may only stand 8+ cells away: still seen, from farther back
+    price, view = viewpoints(field, free, far, cells, directions, 15, (0.0,), 0.1)
+    assert np.isfinite(price[0]) and view[0, 0] < 12
 
 
 def guard_near_wall() -> tuple[FootprintGuard, np.ndarray]:
@@ -194,18 +184,14 @@ def test_guard_refuses_turning_in_place_within_the_bounding_circle() -> None:
     assert escape is not None and escape[0] > 0.0  # moves on rather than turning
 
 
-def test_guard_treats_unknown_cells_by_walls_as_walls_unless_known_free() -> None:
+def test_guard_treats_unknown_as_obstacle_unless_known_free() -> None:
     guard, g = guard_near_wall()
-    g[:, 25] = UNK  # unseen, next to the wall below: may be a wall corner
-    g[:, 26] = OCC
+    g[:, 25] = UNK  # unseen: may be a wall corner
     pose = (2.0, 2.0, 0.0)
     assert guard.filter(g, pose, (1.0, 0.0)) != (1.0, 0.0)
     guard.mark_free(2.5, 2.0, 0.6)  # the drone has been there
     assert guard.known_free[20, 25]
     assert guard.filter(g, pose, (1.0, 0.0)) == (1.0, 0.0)
-    open_space = np.full_like(g, FREE)
-    open_space[:, 25:] = UNK  # unexplored, no wall in sight: not an obstacle
-    assert guard.filter(open_space, (1.6, 2.0, 0.0), (1.0, 0.0)) == (1.0, 0.0)
 
 
 def test_depth_line_caps_speed_in_the_lane_only() -> None:

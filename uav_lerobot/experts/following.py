@@ -6,8 +6,7 @@
   straight ahead, within the drone's width).
 * :class:`FootprintGuard` predicts the drone's square footprint over the next policy step for a
   few fallback actions and keeps the first that does not bring it closer than a margin to any
-  wall cell of the map (OCCUPIED, or UNKNOWN next to it where the drone has not been),
-  conservatively.
+  obstacle cell of the map (OCCUPIED, or UNKNOWN where the drone has not been), conservatively.
 
 Actions are normalised like a policy's: forward in [0, 1] (of the max speed), yaw rate in
 [-1, 1] (of the max yaw rate, positive = counter-clockwise).
@@ -21,12 +20,11 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from uav_lerobot.experts.planning import wall_mask
 from uav_lerobot.mapping.cells import CellState
 from uav_lerobot.mapping.grid import GridSpec
 from uav_lerobot.sim.controllers import unicycle_arc, wrap_angle
 
-_FREE = int(CellState.FREE)
+_OCCUPIED, _UNKNOWN = int(CellState.OCCUPIED), int(CellState.UNKNOWN)
 
 
 #: Moves tried by :meth:`FootprintGuard.escape`: slow arcs, straight lines, turns in place.
@@ -165,15 +163,15 @@ class FootprintGuard:
 
     def nearby_obstacles(self, states: np.ndarray, x: float, y: float) -> np.ndarray:
         """``(k, 2)`` world centres of the obstacle cells within the window around ``(x, y)``:
-        OCCUPIED cells, and UNKNOWN cells next to them outside :attr:`known_free` (unseen wall
-        corners, see :func:`~uav_lerobot.experts.planning.wall_mask`)."""
+        OCCUPIED cells, and UNKNOWN cells outside :attr:`known_free` (the drone never turns
+        into space it has not seen)."""
         spec, r = self.spec, self._radius
         iy, ix = spec.world_to_cell(x, y)
         iy, ix = int(iy), int(ix)
         rows = slice(max(iy - r, 0), iy + r + 1)
         cols = slice(max(ix - r, 0), ix + r + 1)
         win = states[rows, cols]
-        blocked = wall_mask(np.where(self.known_free[rows, cols], _FREE, win))
+        blocked = (win == _OCCUPIED) | ((win == _UNKNOWN) & ~self.known_free[rows, cols])
         ry, rx = np.nonzero(blocked)
         y0, x0 = rows.start, cols.start
         wx, wy = spec.cell_to_world(ry + y0, rx + x0)
@@ -216,21 +214,33 @@ class FootprintGuard:
     def escape(
         self, states: np.ndarray, pose: tuple[float, float, float], horizon: int = 4
     ) -> tuple[float, float] | None:
-        """For when :meth:`filter` holds the drone still: the moving action that, held for
-        ``horizon`` steps, ends farthest from the walls without ever getting closer than
-        :meth:`filter` allows; None if every move gets closer."""
+        """For when :meth:`filter` holds the drone still (typically no room to turn): the
+        slow move that, held for ``horizon`` steps, ends with its centre farthest from the
+        obstacles (room to turn) while its conservative gap never drops below zero, so it may
+        squeeze past a corner. Turning in place only if no move forward is possible; None if
+        every move touches something."""
         x, y, yaw = pose
         points = self.nearby_obstacles(states, x, y)
-        needed = min(self.margin, self.clearance(points, x, y, yaw)) - 1e-6
-        best, best_gap = None, -math.inf
+        best, best_score = None, (-math.inf, -math.inf)
         for forward, turn in _ESCAPES:
             v, w = forward * self.max_forward_speed, turn * self.max_yaw_rate
-            gaps = [
-                self.clearance(points, *unicycle_arc(x, y, yaw, v, w, k * self.dt / 2))
-                for k in range(1, 2 * horizon + 1)
+            poses = [
+                unicycle_arc(x, y, yaw, v, w, k * self.dt / 2) for k in range(1, 2 * horizon + 1)
             ]
-            if min(gaps) >= needed and gaps[-1] > best_gap:
-                best, best_gap = (forward, turn), gaps[-1]
+            if min(self.clearance(points, *p) for p in poses) < 0.0:
+                continue
+            ex, ey, eyaw = poses[-1]
+            room = (
+                math.inf
+                if points.shape[0] == 0
+                else float(np.hypot(points[:, 0] - ex, points[:, 1] - ey).min())
+            )
+            score = (
+                float(forward > 0.0),
+                room if forward > 0.0 else self.clearance(points, ex, ey, eyaw),
+            )
+            if score > best_score:
+                best, best_score = (forward, turn), score
         return best
 
     def filter(

@@ -71,7 +71,8 @@ class FrontierConfig:
     face_tolerance: float = 0.15  # rad: facing the target
     face_wait: int = 3  # steps looking at a target before giving it up
     stuck_steps: int = 40  # no translation for this many steps: give the target up
-    blocked_steps: int = 2  # guard refusals in a row before an escape move
+    blocked_steps: int = 2  # guard refusals in a row before an escape move ...
+    escape_steps: int = 4  # ... held for this many steps
     initial_spin: bool = True
     spawn_clearance: float = 0.2  # free gap assumed around the bounding circle at the spawn
 
@@ -85,13 +86,15 @@ def frontier_config(mode: str = "standard") -> FrontierConfig:
         return FrontierConfig(
             profile=CostProfile(
                 min_clearance=0.33,
-                comfort_clearance=0.45,
-                near_weight=1.0,
-                hug_clearance=0.5,
+                comfort_clearance=0.6,
+                near_weight=2.0,
+                turn_clearance=0.5,
+                hug_clearance=0.6,
                 hug_span=0.6,
                 far_weight=1.5,
                 speed=0.9,
             ),
+            targets=TargetConfig(view_clearance=0.6),
             follower=FollowerConfig(
                 lookahead=0.5, narrow_clearance=0.5, narrow_forward=1.0, narrow_stop_heading=0.3
             ),
@@ -136,6 +139,12 @@ def sensors(env: ExploreEnv) -> Sensors:
     )
 
 
+def _closest(points: np.ndarray, others: np.ndarray) -> float:
+    """Least distance between two sets of 2-D points."""
+    d2 = ((points[:, None, :] - others[None, :, :]) ** 2).sum(axis=2)
+    return float(np.sqrt(d2.min()))
+
+
 @dataclass
 class _Episode:
     """Per-episode state of the expert."""
@@ -149,6 +158,8 @@ class _Episode:
     spin_left: int = 0
     spin_dir: float = 1.0
     blocked: int = 0
+    escape: tuple[float, float] = (0.0, 0.0)  # the escape move being held ...
+    escape_left: int = 0  # ... for this many more steps
     spun_since_target: bool = False
     finished: bool = False
     idle_steps: int = 0
@@ -181,8 +192,6 @@ class FrontierExpert(ScriptedPilot):
         s = sensors(env)
         cfg = self.config
         hx, hy, _ = s.drone.half_size
-        # Turning in place sweeps the bounding circle; map cells are up to res/sqrt(2) off.
-        turn_clearance = s.drone.circumradius + s.spec.resolution / math.sqrt(2.0)
         guard = FootprintGuard(
             s.spec,
             (hx, hy),
@@ -195,7 +204,7 @@ class FrontierExpert(ScriptedPilot):
         # may turn there before it has seen around itself.
         guard.mark_free(s.pose[0], s.pose[1], s.drone.circumradius + cfg.spawn_clearance)
         self._ep = _Episode(
-            planner=FrontierPlanner(s.spec, cfg.targets, turn_clearance),
+            planner=FrontierPlanner(s.spec, cfg.targets),
             guard=guard,
             excluded=np.zeros(s.spec.shape, dtype=bool),
             abandoned=np.zeros(s.spec.shape, dtype=bool),
@@ -225,24 +234,48 @@ class FrontierExpert(ScriptedPilot):
             self.reset(env)
         ep, s = self._ep, sensors(env)
         ep.guard.mark_free(s.pose[0], s.pose[1], min(s.drone.half_size[:2]))
+        ep.history.append(s.pose[:2])
+        action = self._escaping(s) if ep.escape_left > 0 else self._guarded(s)
+        return np.array([np.clip(action[0], 0.0, 1.0), np.clip(action[1], -1.0, 1.0)], np.float32)
+
+    def _guarded(self, s: Sensors) -> tuple[float, float]:
+        """The decided action through the safety layers; starts an escape when held still."""
+        ep, cfg = self._ep, self.config
         forward, turn = self._decide(s)
         forward = min(forward, self._lane_cap(s))
         safe = ep.guard.filter(s.states, s.pose, (forward, turn))
         if safe != (forward, turn) and ep.spin_left > 0:
             ep.spin_dir = -ep.spin_dir
-        if safe == (0.0, 0.0) and (forward, turn) != (0.0, 0.0):
-            ep.blocked += 1
-            if self.plan is not None and self.plan.facing:
-                # No room to turn towards the target here: leave it for later.
-                self._give_up(self.plan, s.spec)
-                self.plan = None
-                ep.since_replan = self.config.replan_steps
-            elif ep.blocked >= self.config.blocked_steps:
-                safe = ep.guard.escape(s.states, s.pose) or safe
-        else:
+        if safe != (0.0, 0.0) or (forward, turn) == (0.0, 0.0):
             ep.blocked = 0
-        ep.history.append(s.pose[:2])
-        return np.array([np.clip(safe[0], 0.0, 1.0), np.clip(safe[1], -1.0, 1.0)], np.float32)
+            return safe
+        ep.blocked += 1
+        if self.plan is not None and self.plan.facing:
+            # No room to turn towards the target here: leave it for later.
+            self._give_up(self.plan, s.spec)
+            self.plan = None
+            ep.since_replan = cfg.replan_steps
+        elif ep.blocked >= cfg.blocked_steps:
+            move = ep.guard.escape(s.states, s.pose, cfg.escape_steps)
+            if move is not None:
+                ep.escape, ep.escape_left = move, cfg.escape_steps
+                return self._escaping(s)
+        return safe
+
+    def _escaping(self, s: Sensors) -> tuple[float, float]:
+        """Hold the escape move for its steps (under the depth-line cap, while its gap stays
+        non-negative), then replan from where it led."""
+        ep = self._ep
+        ep.escape_left -= 1
+        move = (min(ep.escape[0], self._lane_cap(s)), ep.escape[1])
+        points = ep.guard.nearby_obstacles(s.states, s.pose[0], s.pose[1])
+        if ep.guard.step_clearance(points, s.pose, move) < 0.0:
+            ep.escape_left = 0
+            move = (0.0, 0.0)
+        if ep.escape_left == 0:
+            ep.blocked = 0
+            self.plan = None
+        return move
 
     def _decide(self, s: Sensors) -> tuple[float, float]:
         """``(forward, yaw_rate)`` before the safety layers."""
@@ -315,9 +348,7 @@ class FrontierExpert(ScriptedPilot):
     # ------------------------------------------------------------------ replanning triggers
     def _needs_replan(self, s: Sensors) -> bool:
         plan, cfg = self.plan, self.config
-        if plan is None or self._ep.since_replan >= cfg.replan_steps:
-            return True
-        if not target_visible(s.states, plan.target, cfg.vanish_radius / s.spec.resolution):
+        if plan is None:
             return True
         if not plan.facing and self._path_blocked(s, plan):
             return True
@@ -325,24 +356,30 @@ class FrontierExpert(ScriptedPilot):
             self._give_up(plan, s.spec)
             self._ep.history.clear()
             return True
-        return False
+        if not plan.facing and self._clearance_at(s) < cfg.profile.turn_clearance:
+            return False  # no room to turn here (a doorway): go on through it first
+        if self._ep.since_replan >= cfg.replan_steps:
+            return True
+        return not target_visible(s.states, plan.target, cfg.vanish_radius / s.spec.resolution)
 
     def _path_blocked(self, s: Sensors, plan: Plan) -> bool:
-        """Whether a wall seen now lies closer to the rest of the path than the inflation."""
+        """Whether a wall seen now lies closer to the rest of the path than the inflation, or
+        to the goal than the room it needs to turn there."""
         if not s.hit.any():
-            return False
-        i = plan.tracker.index
-        rest = plan.tracker.points[i:][plan.watched[i:]]
-        if rest.shape[0] == 0:
             return False
         x, y, yaw = s.pose
         angles = yaw + s.azimuths[s.hit]
         r = s.ranges[s.hit]
-        hx, hy = x + r * np.cos(angles), y + r * np.sin(angles)
-        d2 = (rest[:, None, 0] - hx[None, :]) ** 2 + (rest[:, None, 1] - hy[None, :]) ** 2
+        hits = np.stack((x + r * np.cos(angles), y + r * np.sin(angles)), axis=1)
         # A cell centre may lie res / sqrt(2) from the surface point that made it OCCUPIED.
-        limit = self.config.profile.min_clearance - 0.8 * s.spec.resolution
-        return bool(d2.min() < limit * limit)
+        slack = 0.8 * s.spec.resolution
+        i = plan.tracker.index
+        rest = plan.tracker.points[i:][plan.watched[i:]]
+        if rest.shape[0] and _closest(rest, hits) < self.config.profile.min_clearance - slack:
+            return True
+        goal = plan.tracker.points[-1:]
+        room = self.config.targets.view_clearance - slack
+        return plan.roomy_goal and _closest(goal, hits) < room
 
     def _stuck(self) -> bool:
         """No translation over the last ``stuck_steps`` steps (spins excepted)."""

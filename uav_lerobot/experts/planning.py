@@ -4,15 +4,16 @@ Everything here works on a ``(ny, nx)`` array of :class:`~uav_lerobot.mapping.ce
 codes at resolution ``res``:
 
 * :func:`planning_states` fills unknown pin-holes left between diverging rays;
-* :func:`wall_mask` marks OCCUPIED cells and the UNKNOWN cells next to them (unseen wall
-  corners); :func:`clearance_map` is the distance from each cell centre to the nearest such
-  cell centre (``cv2.distanceTransform``, exact Euclidean);
+* :func:`clearance_map` is the distance from each cell centre to the nearest blocked cell centre
+  (``cv2.distanceTransform``, exact Euclidean); the expert blocks every cell that is not FREE,
+  so unseen wall corners count as walls;
 * :func:`step_costs` turns it into the cost (seconds) of entering each cell: infinite where the
-  drone may not be (UNKNOWN, OCCUPIED, or closer to an obstacle than the inflation radius),
-  shaped by a :class:`CostProfile` (keep to the middle of passages, or hug the walls);
-* :func:`wavefront` is a weighted 8-connected wavefront (Bellman-Ford relaxation) from the
-  drone's cell, vectorised with ``cv2.erode``: one call costs one full-grid pass per cell of the
-  longest shortest path, never a Python loop over cells;
+  drone may not be (closer to a blocked cell than the inflation radius), shaped by a
+  :class:`CostProfile` (keep to the middle of passages, or hug the walls);
+* :class:`Wavefront` / :func:`wavefront` is a weighted 8-connected wavefront (Jacobi
+  Bellman-Ford relaxation) from the drone's cell, vectorised with ``cv2.erode``: one full-grid
+  pass per cell of the longest shortest path at most, never a Python loop over cells, and it
+  can stop early with exact values inside a known radius;
 * :func:`viewpoints` finds, for each frontier cell, the cheapest reachable cell it is seen from
   (in line of sight, from its free side); :func:`descend` walks a field down to its source.
 """
@@ -44,8 +45,8 @@ Cell = tuple[int, int]
 class CostProfile:
     """How the planner prices a cell (all distances in metres, times in seconds).
 
-    A cell is traversable when it is FREE, its clearance to walls is at least ``min_clearance``
-    and its clearance to unexplored cells at least ``unknown_clearance``.
+    A cell is traversable when its clearance (to the nearest cell that is not FREE: walls, and
+    unexplored space, which may hide walls) is at least ``min_clearance``.
     Entering it costs ``res / speed`` times a factor: ``1 + near_weight * u**2`` with
     ``u = (comfort_clearance - clearance) / (comfort_clearance - min_clearance)`` clipped to
     [0, 1] (stay away from obstacles), plus ``turn_weight`` where the clearance is below
@@ -55,10 +56,9 @@ class CostProfile:
     """
 
     min_clearance: float = 0.35
-    unknown_clearance: float = 0.3
     comfort_clearance: float = 0.8
     near_weight: float = 8.0
-    turn_clearance: float = 0.46
+    turn_clearance: float = 0.47
     turn_weight: float = 20.0
     hug_clearance: float = math.inf
     hug_span: float = 1.0
@@ -87,16 +87,6 @@ def planning_states(states: np.ndarray) -> np.ndarray:
     return out
 
 
-def wall_mask(states: np.ndarray, reach: int = 2) -> np.ndarray:
-    """Cells that may be walls: OCCUPIED ones, and UNKNOWN ones within ``reach`` cells
-    (Chebyshev) of an OCCUPIED cell (wall corners and jamb ends no ray has touched yet).
-    UNKNOWN cells farther from any wall are unexplored space, not obstacles."""
-    occupied = states == _OCCUPIED
-    size = 2 * reach + 1
-    near = cv2.dilate(occupied.view(np.uint8), np.ones((size, size), np.uint8)).view(bool)
-    return occupied | (near & (states == _UNKNOWN))
-
-
 def clearance_map(blocked: np.ndarray, resolution: float) -> np.ndarray:
     """``(ny, nx)`` float32: metres from each cell centre to the nearest ``blocked`` cell centre
     (``inf`` everywhere when nothing is blocked)."""
@@ -108,19 +98,9 @@ def clearance_map(blocked: np.ndarray, resolution: float) -> np.ndarray:
     return dist
 
 
-def step_costs(
-    wall_clearance: np.ndarray,
-    open_clearance: np.ndarray,
-    profile: CostProfile,
-    resolution: float,
-) -> np.ndarray:
-    """Cost (s) of entering each cell under ``profile``; ``inf`` where it is not traversable.
-
-    ``wall_clearance`` is the clearance to :func:`wall_mask` cells (it shapes the cost and must
-    reach ``min_clearance``); ``open_clearance`` the clearance to every non-FREE cell, which
-    must reach ``unknown_clearance`` (the body stays over seen floor).
-    """
-    clearance = wall_clearance
+def step_costs(clearance: np.ndarray, profile: CostProfile, resolution: float) -> np.ndarray:
+    """Cost (s) of entering each cell under ``profile`` given its ``clearance`` (m, zero on
+    blocked cells); ``inf`` where it is not traversable."""
     span = profile.comfort_clearance - profile.min_clearance
     u = np.clip((profile.comfort_clearance - clearance) / span, 0.0, 1.0)
     factor = 1.0 + profile.near_weight * u * u
@@ -129,8 +109,7 @@ def step_costs(
         far = np.clip((clearance - profile.hug_clearance) / profile.hug_span, 0.0, 1.0)
         factor += profile.far_weight * far
     cost = (factor * (resolution / profile.speed)).astype(np.float32)
-    blocked = (clearance < profile.min_clearance) | (open_clearance < profile.unknown_clearance)
-    cost[blocked | (open_clearance <= 0.0)] = np.inf
+    cost[clearance < profile.min_clearance] = np.inf
     return cost
 
 
@@ -232,6 +211,7 @@ def unknown_directions(states: np.ndarray, cells: np.ndarray) -> np.ndarray:
 def viewpoints(
     field: np.ndarray,
     free: np.ndarray,
+    stand: np.ndarray,
     cells: np.ndarray,
     directions: np.ndarray,
     max_cells: int,
@@ -242,11 +222,11 @@ def viewpoints(
 
     From cell ``cells[i]`` a fan of rays leaves *away* from its unknown side
     (``-directions[i]`` turned by each of ``angles``), sampled every cell up to ``max_cells``
-    cells and cut at the first cell that is not ``free``; a sample is a candidate viewpoint with
-    price ``field[sample] + cost_per_cell * distance``, so the segment from the viewpoint through
-    the frontier cell runs over free cells only (line of sight into the unknown). Returns the
-    ``(n,)`` float prices (``inf`` where no sample is reachable) and the ``(n, 2)`` viewpoint
-    cells ``(iy, ix)``.
+    cells and cut at the first cell that is not ``free``; a sample in ``stand`` is a candidate
+    viewpoint with price ``field[sample] + cost_per_cell * distance``, so the segment from the
+    viewpoint through the frontier cell runs over free cells only (line of sight into the
+    unknown). Returns the ``(n,)`` float prices (``inf`` where no sample is reachable) and the
+    ``(n, 2)`` viewpoint cells ``(iy, ix)``.
     """
     n = cells.shape[0]
     ny, nx = field.shape
@@ -264,7 +244,8 @@ def viewpoints(
     np.clip(iy, 0, ny - 1, out=iy)
     np.clip(ix, 0, nx - 1, out=ix)
     clear = np.logical_and.accumulate(inside & free[iy, ix], axis=2)
-    price = np.where(clear, field[iy, ix] + cost_per_cell * steps, np.inf).reshape(n, -1)
+    usable = clear & stand[iy, ix]
+    price = np.where(usable, field[iy, ix] + cost_per_cell * steps, np.inf).reshape(n, -1)
     best = np.argmin(price, axis=1)
     rows = np.arange(n)
     view = np.stack((iy.reshape(n, -1)[rows, best], ix.reshape(n, -1)[rows, best]), axis=1)

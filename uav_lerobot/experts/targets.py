@@ -3,19 +3,20 @@
 :class:`FrontierPlanner` works on the drone's own grid only. One call to
 :meth:`FrontierPlanner.plan`:
 
-1. fills pin-holes, finds the walls (OCCUPIED cells and the UNKNOWN cells next to them), and
-   prices cells with a
+1. fills pin-holes, blocks every cell that is not FREE (walls and unexplored space), and
+   prices cells by their clearance with a
    :class:`~uav_lerobot.experts.planning.CostProfile` (the inflation is the profile's
    ``min_clearance``);
 2. lists frontier cells (FREE next to UNKNOWN) of 8-connected clusters of at least
    ``min_cluster`` cells, minus the ``excluded`` ones;
 3. grows a :class:`~uav_lerobot.experts.planning.Wavefront` from the drone in doubling rounds;
-   after each round every frontier cell gets its cheapest viewpoint
-   (:func:`~uav_lerobot.experts.planning.viewpoints`) and a utility
+   after each round every frontier cell gets its cheapest viewpoint with room to turn in place
+   (:func:`~uav_lerobot.experts.planning.viewpoints`, ``view_clearance``) and a utility
    ``gain_per_cell * min(cluster size, gain_cap) - (path + view) cost - turn_cost * |bearing|``
    (plus ``keep_bonus`` near the previous target); it stops as soon as no cell beyond the
    wavefront's exact radius could beat the best one, which is exactly the converged choice;
-4. returns the best cell, its viewpoint and the path there (:func:`descend`).
+4. returns the best cell, its viewpoint and the path there
+   (:func:`~uav_lerobot.experts.planning.descend`).
 """
 
 from __future__ import annotations
@@ -37,7 +38,6 @@ from uav_lerobot.experts.planning import (
     step_costs,
     unknown_directions,
     viewpoints,
-    wall_mask,
 )
 from uav_lerobot.mapping.cells import CellState
 from uav_lerobot.mapping.frontiers import frontier_mask
@@ -54,13 +54,14 @@ class TargetConfig:
     gain_per_cell: float = 0.1  # seconds of path worth one frontier cell of the target's cluster
     gain_cap: int = 40
     gain_jitter: float = 0.15  # log-normal spread of the gains (only with a random generator)
-    turn_cost: float = 1.0  # seconds per radian of bearing to the target
+    turn_cost: float = 1.0  # seconds per radian of bearing to the target ...
+    narrow_turn_factor: float = 8.0  # ... times this where the drone has no room to turn
     keep_bonus: float = 2.0  # seconds in favour of cells near the previous target (hysteresis)
     keep_radius: float = 0.5
     view_distance: float = 1.5  # a frontier cell is seen from at most this far ...
     view_angles: tuple[float, ...] = (0.0, 0.35, -0.35, 0.7, -0.7)  # ... along these rays (rad)
     view_cost: float = 1.0  # seconds per metre between the viewpoint and the frontier cell
-    narrow_view_cost: float = 30.0  # seconds added to a viewpoint too narrow to turn in place
+    view_clearance: float = 0.55  # the drone turns in place at the viewpoint: it needs room
     first_round: int = 16  # wavefront passes before the first look at the frontiers
     escape_radius: float = 0.8  # when the drone's cell is not traversable, cells this close ...
     escape_clearance: float = 0.29  # ... with at least this clearance are usable ...
@@ -76,6 +77,7 @@ class Plan:
     goal: tuple[int, int]
     tracker: PathTracker
     watched: np.ndarray  # per path point: clear by the inflation when planned (checked for blocks)
+    roomy_goal: bool  # the goal had view_clearance when planned (checked too)
     relaxed: bool = False  # planned with the fallback inflation
     facing: bool = False  # arrived: turning towards the target
     faced_steps: int = 0
@@ -84,15 +86,12 @@ class Plan:
 class FrontierPlanner:
     """Chooses frontier targets on a grid of geometry ``spec`` (module docstring).
 
-    ``turn_clearance`` is the clearance (m) a viewpoint needs for the drone to turn in place
-    there; viewpoints below it cost ``narrow_view_cost`` more. :attr:`clearance` holds the
-    clearance map of the last call.
+    :attr:`clearance` holds the clearance map of the last call.
     """
 
-    def __init__(self, spec: GridSpec, config: TargetConfig, turn_clearance: float) -> None:
+    def __init__(self, spec: GridSpec, config: TargetConfig) -> None:
         self.spec = spec
         self.config = config
-        self.turn_clearance = turn_clearance
         self.clearance: np.ndarray | None = None
 
     def plan(
@@ -115,9 +114,9 @@ class FrontierPlanner:
         grid = planning_states(states)
         grid[known_free & (grid == _UNKNOWN)] = _FREE
         free = grid == _FREE
-        clearance = clearance_map(wall_mask(grid), res)
+        clearance = clearance_map(~free, res)
         self.clearance = clearance
-        costs = step_costs(clearance, clearance_map(~free, res), profile, res)
+        costs = step_costs(clearance, profile, res)
         x, y, yaw = pose
         iy, ix = spec.world_to_cell(x, y)
         start = (int(iy), int(ix))
@@ -132,12 +131,16 @@ class FrontierPlanner:
             gain *= np.exp(cfg.gain_jitter * noise)[clusters]
         wx, wy = spec.cell_to_world(cells[:, 0], cells[:, 1])
         bearing = np.abs(np.angle(np.exp(1j * (np.arctan2(wy - y, wx - x) - yaw))))
-        base = (0.0 if nearest else cfg.gain_per_cell) * gain - cfg.turn_cost * bearing
+        # Where the drone cannot turn in place (a doorway), targets behind it are far worse.
+        narrow = clearance[start] < profile.turn_clearance
+        turn_cost = cfg.turn_cost * (cfg.narrow_turn_factor if narrow else 1.0)
+        base = (0.0 if nearest else cfg.gain_per_cell) * gain - turn_cost * bearing
         if previous is not None:
             d2 = ((cells - np.asarray(previous.target)) ** 2).sum(axis=1)
             base += cfg.keep_bonus * (d2 <= (cfg.keep_radius / res) ** 2)
         best_possible = float(base.max())
         directions = unknown_directions(grid, cells)
+        roomy = clearance >= cfg.view_clearance
 
         wave = Wavefront(costs, start)
         rounds = cfg.first_round
@@ -147,14 +150,14 @@ class FrontierPlanner:
             cost, view = viewpoints(
                 field,
                 free,
+                roomy,
                 cells,
                 directions,
                 math.ceil(cfg.view_distance / res),
                 cfg.view_angles,
                 cfg.view_cost * res,
             )
-            narrow = clearance[view[:, 0], view[:, 1]] < self.turn_clearance
-            utility = base - cost - cfg.narrow_view_cost * narrow
+            utility = base - cost
             best = int(np.argmax(utility))
             if wave.converged or utility[best] >= best_possible - wave.exact_radius:
                 break
@@ -172,6 +175,7 @@ class FrontierPlanner:
             goal=goal,
             tracker=PathTracker(points),
             watched=clearance[rows, cols] >= profile.min_clearance,
+            roomy_goal=bool(clearance[goal] >= cfg.view_clearance),
         )
 
     def _candidates(

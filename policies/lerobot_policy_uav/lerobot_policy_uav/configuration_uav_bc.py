@@ -1,0 +1,166 @@
+"""``uav_bc``: behaviour cloning of the exploration expert (``lerobot-train --policy.type=uav_bc``).
+
+The thesis's BC stage: an L1 loss between the actor's deterministic action and the expert's,
+lr 1e-4, batch 200, 2000 iterations, no scheduler. ``observations`` (``O1``..``O6``) picks the
+inputs; see ``docs/bc_policy.md``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from lerobot.configs import FeatureType, NormalizationMode, PolicyFeature, PreTrainedConfig
+from lerobot.optim import AdamConfig
+from lerobot.utils.constants import ACTION
+
+from lerobot_policy_uav.networks import UAVNetworkSpec
+from lerobot_policy_uav.observations import (
+    input_specs,
+    normalised_feature_keys,
+    sets_supported_by,
+)
+from uav_lerobot.envs.observations import OBSERVATION_SETS
+from uav_lerobot.sim.spec import DEFAULT_CAMERA
+
+
+@PreTrainedConfig.register_subclass("uav_bc")
+@dataclass
+class UAVBCConfig(PreTrainedConfig):
+    """Configuration of the ``uav_bc`` policy (every field is a ``--policy.<name>`` flag).
+
+    ``input_features`` are filled from the dataset by ``lerobot-train`` and then narrowed to the
+    observation set's keys by :meth:`validate_features`.
+    """
+
+    # Observation set: O1 map+depth line; O2 O1+velocities; O3 map+depth line+semantic image;
+    # O4 map+depth line+semantic line (the thesis's best); O5 O3+velocities; O6 O4+velocities.
+    observations: str = "O4"
+    # Features per image input out of its ConvNeXt encoder.
+    feature_dim: int = 128
+    # ConvNeXt stage widths and blocks per stage (one stage per entry).
+    encoder_dims: tuple[int, ...] = (16, 32, 64)
+    encoder_depths: tuple[int, ...] = (1, 1, 1)
+    # Patchify stem: kernel = stride (64x64 map -> 16x16 at 4).
+    stem_stride: int = 4
+    # Actor MLP widths.
+    hidden_dims: tuple[int, ...] = (256, 128)
+    # Bounds of the pre-squash log-std of the Gaussian head.
+    log_std_min: float = -5.0
+    log_std_max: float = 2.0
+    # Action box (forward in [0, 1], yaw rate in [-1, 1]).
+    action_low: tuple[float, ...] = (0.0, -1.0)
+    action_high: tuple[float, ...] = (1.0, 1.0)
+    # Depth-line scale: metres are divided by it (the sensor range).
+    depth_max_m: float = DEFAULT_CAMERA.max_range
+    # Added to the velocity std by the normaliser, so constant components (vz, wx, wy with the
+    # ideal controller: std 0) stay finite.
+    velocity_std_eps: float = 1e-2
+    # select_action samples the tanh-Gaussian instead of returning tanh(mean).
+    sample_actions: bool = False
+    # Training preset (Adam, no scheduler).
+    optimizer_lr: float = 1e-4
+    optimizer_weight_decay: float = 0.0
+    optimizer_grad_clip_norm: float = 10.0
+    # LeRobot pushes to the Hub by default; a local BC run should not.
+    push_to_hub: bool = False  # type: ignore[assignment]
+
+    # Velocities: MEAN_STD (restricted to them by the normaliser); class maps and the depth line
+    # have fixed encodings (processor_uav_bc); actions are already in the box (tanh head).
+    normalization_mapping: dict[str, NormalizationMode] = field(
+        default_factory=lambda: {
+            "VISUAL": NormalizationMode.IDENTITY,
+            "STATE": NormalizationMode.MEAN_STD,
+            "ACTION": NormalizationMode.IDENTITY,
+        }
+    )
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.observations not in OBSERVATION_SETS:
+            raise ValueError(
+                f"--policy.observations={self.observations!r}: use one of "
+                f"{', '.join(OBSERVATION_SETS)}"
+            )
+        if self.n_obs_steps != 1:
+            raise ValueError(
+                f"uav_bc uses one observation step, got n_obs_steps={self.n_obs_steps}"
+            )
+        self.network_spec()  # validates the network shape fields
+
+    def network_spec(self) -> UAVNetworkSpec:
+        """The network shape this config describes (shared with ``uav_sac``)."""
+        return UAVNetworkSpec(
+            observations=self.observations,
+            feature_dim=self.feature_dim,
+            encoder_dims=tuple(self.encoder_dims),
+            encoder_depths=tuple(self.encoder_depths),
+            stem_stride=self.stem_stride,
+            hidden_dims=tuple(self.hidden_dims),
+        )
+
+    @property
+    def normalised_keys(self) -> tuple[str, ...]:
+        """Input features normalised with dataset mean/std (the velocities of O2/O5/O6)."""
+        return normalised_feature_keys(self.observations)
+
+    @property
+    def observation_delta_indices(self) -> None:
+        """One observation frame, no history."""
+        return None
+
+    @property
+    def action_delta_indices(self) -> None:
+        """One action per frame, no chunk."""
+        return None
+
+    @property
+    def reward_delta_indices(self) -> None:
+        """BC reads no reward."""
+        return None
+
+    def get_optimizer_preset(self) -> AdamConfig:
+        """Adam at ``optimizer_lr`` (1e-4, the thesis's)."""
+        return AdamConfig(
+            lr=self.optimizer_lr,
+            weight_decay=self.optimizer_weight_decay,
+            grad_clip_norm=self.optimizer_grad_clip_norm,
+        )
+
+    def get_scheduler_preset(self) -> None:
+        """Constant learning rate."""
+        return None
+
+    def validate_features(self) -> None:
+        """Check that the features hold every input of ``observations`` and a 2-D ``action``,
+        then narrow ``input_features`` to those inputs (``ValueError`` naming what is missing)."""
+        features = dict(self.input_features or {})
+        missing = []
+        kept: dict[str, PolicyFeature] = {}
+        for spec in input_specs(self.observations):
+            key = next((k for k in (spec.dataset_key, spec.env_feature_key) if k in features), None)
+            if key is None:
+                missing.append(spec)
+            else:
+                kept[key] = features[key]
+        if missing:
+            usable = sets_supported_by(set(features))
+            lines = "; ".join(f"'{s.dataset_key}' ({s.description})" for s in missing)
+            raise ValueError(
+                f"uav_bc --policy.observations={self.observations} "
+                f"({' + '.join(OBSERVATION_SETS[self.observations])}) needs {lines}, which the "
+                f"dataset lacks. It has: {', '.join(sorted(features)) or 'no input features'}. "
+                + (
+                    f"Sets it supports: {', '.join(usable)}."
+                    if usable
+                    else "No observation set fits it: record it with uav-record."
+                )
+            )
+        action = (self.output_features or {}).get(ACTION)
+        if action is None or action.type is not FeatureType.ACTION:
+            raise ValueError("uav_bc needs an 'action' output feature (forward, yaw_rate)")
+        if tuple(action.shape) != (len(self.action_low),):
+            raise ValueError(
+                f"uav_bc: 'action' has shape {tuple(action.shape)}, expected "
+                f"({len(self.action_low)},) (forward, yaw_rate)"
+            )
+        self.input_features = kept

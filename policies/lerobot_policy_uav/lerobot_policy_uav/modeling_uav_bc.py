@@ -1,0 +1,83 @@
+"""The ``uav_bc`` policy: the thesis's actor trained by behaviour cloning (eq. 5.1, L1 loss)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+from lerobot.policies.pretrained import PreTrainedPolicy
+from lerobot.utils.constants import ACTION
+from torch import Tensor
+
+from lerobot_policy_uav.configuration_uav_bc import UAVBCConfig
+from lerobot_policy_uav.networks import UAVActor
+
+ACTION_PAD_KEY = f"{ACTION}_is_pad"
+
+
+def masked_l1_loss(
+    predicted: Tensor, target: Tensor, is_pad: Tensor | None = None
+) -> tuple[Tensor, Tensor]:
+    """Mean L1 over the action components of the non-padded samples: ``(loss, per-component
+    loss (action_dim,))``. ``is_pad`` is ``(B,)`` or ``(B, 1)`` booleans (LeRobot's
+    ``action_is_pad``); padded samples contribute nothing. All-padded batches give 0."""
+    error = (predicted - target).abs()
+    if is_pad is None:
+        per_component = error.mean(dim=0)
+    else:
+        keep = (~is_pad.reshape(-1).bool()).to(error.dtype).unsqueeze(-1)
+        per_component = (error * keep).sum(dim=0) / keep.sum().clamp(min=1.0)
+    return per_component.mean(), per_component
+
+
+class UAVBCPolicy(PreTrainedPolicy):
+    """:class:`~lerobot_policy_uav.networks.UAVActor` trained to imitate the expert's action.
+
+    Inputs: the canonical tensors from ``make_uav_bc_pre_post_processors``'s preprocessor.
+    ``select_action`` returns ``tanh(mean)`` in the action box (or a sample if
+    ``config.sample_actions``)."""
+
+    config_class = UAVBCConfig
+    name = "uav_bc"
+
+    def __init__(self, config: UAVBCConfig, **kwargs: Any) -> None:
+        super().__init__(config)
+        config.validate_features()
+        self.config: UAVBCConfig = config
+        self.actor = UAVActor(
+            config.network_spec(),
+            action_low=config.action_low,
+            action_high=config.action_high,
+            log_std_min=config.log_std_min,
+            log_std_max=config.log_std_max,
+        )
+
+    def get_optim_params(self) -> Any:
+        """All parameters, one group."""
+        return self.parameters()
+
+    def reset(self) -> None:
+        """Nothing to clear: the policy keeps no history and no action queue."""
+
+    def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict[str, float]]:
+        """BC loss: L1 between the deterministic action and ``batch["action"]`` (B, 2), masked
+        by ``action_is_pad`` when present. Logs the per-component L1 (forward, yaw)."""
+        predicted = self.actor.deterministic(batch)
+        loss, per_component = masked_l1_loss(predicted, batch[ACTION], batch.get(ACTION_PAD_KEY))
+        detached = per_component.detach()
+        info = {"l1_forward": detached[0].item(), "l1_yaw": detached[1].item()}
+        return loss, info
+
+    @torch.no_grad()
+    def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs: Any) -> Tensor:
+        """A one-step chunk ``(B, 1, action_dim)``."""
+        return self.select_action(batch).unsqueeze(1)
+
+    @torch.no_grad()
+    def select_action(self, batch: dict[str, Tensor], **kwargs: Any) -> Tensor:
+        """``(B, action_dim)``: ``tanh(mean)`` rescaled to the box, or a tanh-Gaussian sample
+        when ``config.sample_actions``."""
+        if self.config.sample_actions:
+            action, _ = self.actor.sample(batch)
+            return action
+        return self.actor.deterministic(batch)

@@ -1,0 +1,214 @@
+"""The thesis's network, sized for a CPU: shared by ``uav_bc`` (actor) and ``uav_sac`` (actor and
+twin critics).
+
+- :class:`ConvNeXtEncoder`: a compact ConvNeXt (patchify stem, stages of blocks with a 7x7
+  depthwise conv, channels-last LayerNorm, 4x inverted bottleneck and GELU, LayerNorm + 2x2
+  strided conv between stages, global average pool) from one-hot class maps to
+  ``feature_dim`` features; trained from scratch.
+- :class:`UAVEncoder`: one ConvNeXt per image input of the observation set, concatenated with
+  the flattened 1-D inputs (depth line, one-hot semantic line, velocities).
+- :class:`UAVActor`: encoder + MLP (256-128, ReLU) + tanh-squashed Gaussian head, actions
+  rescaled to the action box (forward [0, 1], yaw rate [-1, 1]).
+
+Inputs are the canonical tensors of :func:`lerobot_policy_uav.observations.encode_observation`.
+A critic is ``UAVEncoder(spec)`` + ``mlp(encoder.output_dim + action_dim, spec.hidden_dims)``
++ ``nn.Linear(spec.hidden_dims[-1], 1)``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+from lerobot_policy_uav.observations import InputSpec, input_specs
+
+
+@dataclass(frozen=True)
+class UAVNetworkSpec:
+    """Everything that fixes the network's shape (and so its state dict)."""
+
+    observations: str = "O4"
+    feature_dim: int = 128
+    encoder_dims: tuple[int, ...] = (16, 32, 64)
+    encoder_depths: tuple[int, ...] = (1, 1, 1)
+    stem_stride: int = 4
+    hidden_dims: tuple[int, ...] = (256, 128)
+
+    def __post_init__(self) -> None:
+        input_specs(self.observations)  # validates the set name
+        if len(self.encoder_dims) != len(self.encoder_depths) or not self.encoder_dims:
+            raise ValueError("encoder_dims and encoder_depths must be non-empty and equally long")
+        if not self.hidden_dims:
+            raise ValueError("hidden_dims must not be empty")
+
+
+class ConvNeXtBlock(nn.Module):
+    """Depthwise 7x7 conv -> LayerNorm -> Linear 4x -> GELU -> Linear, plus the residual.
+
+    Works on channels-last ``(B, H, W, C)`` tensors: the permuted view the depthwise conv sees
+    is NCHW in ``channels_last`` memory, so no layout copies are made (3x faster on a CPU)."""
+
+    def __init__(self, dim: int) -> None:
+        super().__init__()
+        self.dwconv = nn.Conv2d(dim, dim, kernel_size=7, padding=3, groups=dim)
+        self.norm = nn.LayerNorm(dim)
+        self.pwconv1 = nn.Linear(dim, 4 * dim)
+        self.pwconv2 = nn.Linear(4 * dim, dim)
+
+    def forward(self, x: Tensor) -> Tensor:
+        """``(B, H, W, C) -> (B, H, W, C)``."""
+        y = self.dwconv(x.permute(0, 3, 1, 2)).permute(0, 2, 3, 1)
+        return x + self.pwconv2(F.gelu(self.pwconv1(self.norm(y))))
+
+
+class Downsample(nn.Module):
+    """LayerNorm then a 2x2 stride-2 conv, channels-last in and out."""
+
+    def __init__(self, in_dim: int, out_dim: int) -> None:
+        super().__init__()
+        self.norm = nn.LayerNorm(in_dim)
+        self.conv = nn.Conv2d(in_dim, out_dim, kernel_size=2, stride=2)
+
+    def forward(self, x: Tensor) -> Tensor:
+        """``(B, H, W, C_in) -> (B, H / 2, W / 2, C_out)``."""
+        return self.conv(self.norm(x).permute(0, 3, 1, 2)).permute(0, 2, 3, 1)
+
+
+class ConvNeXtEncoder(nn.Module):
+    """A compact ConvNeXt: ``(B, in_channels, H, W)`` -> ``(B, feature_dim)``."""
+
+    def __init__(
+        self,
+        in_channels: int,
+        feature_dim: int,
+        dims: Sequence[int],
+        depths: Sequence[int],
+        stem_stride: int = 4,
+    ) -> None:
+        super().__init__()
+        self.stem = nn.Conv2d(in_channels, dims[0], kernel_size=stem_stride, stride=stem_stride)
+        self.stem_norm = nn.LayerNorm(dims[0])
+        stages: list[nn.Module] = []
+        for i, (dim, depth) in enumerate(zip(dims, depths, strict=True)):
+            layers: list[nn.Module] = [Downsample(dims[i - 1], dim)] if i > 0 else []
+            layers += [ConvNeXtBlock(dim) for _ in range(depth)]
+            stages.append(nn.Sequential(*layers))
+        self.stages = nn.Sequential(*stages)
+        self.head = nn.Sequential(nn.LayerNorm(dims[-1]), nn.Linear(dims[-1], feature_dim))
+
+    def forward(self, x: Tensor) -> Tensor:
+        """Patchify stem, stages (channels-last inside), global average pool, LayerNorm +
+        Linear."""
+        x = self.stem(x.contiguous(memory_format=torch.channels_last)).permute(0, 2, 3, 1)
+        return self.head(self.stages(self.stem_norm(x)).mean(dim=(1, 2)))
+
+
+def mlp(in_dim: int, hidden_dims: Sequence[int]) -> nn.Sequential:
+    """``Linear -> ReLU`` for each width of ``hidden_dims`` (the actor's and critics' trunk)."""
+    layers: list[nn.Module] = []
+    for width in hidden_dims:
+        layers += [nn.Linear(in_dim, width), nn.ReLU()]
+        in_dim = width
+    return nn.Sequential(*layers)
+
+
+class UAVEncoder(nn.Module):
+    """Observation set -> one feature vector: ConvNeXt features of each class image, then the
+    flattened 1-D inputs, in :func:`~lerobot_policy_uav.observations.input_specs` order."""
+
+    def __init__(self, spec: UAVNetworkSpec) -> None:
+        super().__init__()
+        self.spec = spec
+        self.inputs: tuple[InputSpec, ...] = input_specs(spec.observations)
+        self.images = nn.ModuleDict(
+            {
+                s.env_key: ConvNeXtEncoder(
+                    s.num_classes,
+                    spec.feature_dim,
+                    spec.encoder_dims,
+                    spec.encoder_depths,
+                    spec.stem_stride,
+                )
+                for s in self.inputs
+                if s.is_image
+            }
+        )
+        self.output_dim = sum(spec.feature_dim if s.is_image else s.flat_dim for s in self.inputs)
+
+    @property
+    def input_channels(self) -> dict[str, int]:
+        """Channels of each image encoder's input, by dataset key (one-hot classes)."""
+        return {s.dataset_key: s.num_classes for s in self.inputs if s.is_image}
+
+    def forward(self, inputs: Mapping[str, Tensor]) -> Tensor:
+        """``{dataset key: canonical tensor}`` -> ``(B, output_dim)``."""
+        parts = [
+            self.images[s.env_key](inputs[s.dataset_key])
+            if s.is_image
+            else inputs[s.dataset_key].flatten(1)
+            for s in self.inputs
+        ]
+        return torch.cat(parts, dim=1)
+
+
+class UAVActor(nn.Module):
+    """Encoder + MLP + tanh-squashed Gaussian head over the action box ``[low, high]``."""
+
+    def __init__(
+        self,
+        spec: UAVNetworkSpec,
+        action_low: Sequence[float] = (0.0, -1.0),
+        action_high: Sequence[float] = (1.0, 1.0),
+        log_std_min: float = -5.0,
+        log_std_max: float = 2.0,
+    ) -> None:
+        super().__init__()
+        if len(action_low) != len(action_high):
+            raise ValueError("action_low and action_high must have the same length")
+        self.encoder = UAVEncoder(spec)
+        self.trunk = mlp(self.encoder.output_dim, spec.hidden_dims)
+        action_dim = len(action_low)
+        self.mean = nn.Linear(spec.hidden_dims[-1], action_dim)
+        self.log_std = nn.Linear(spec.hidden_dims[-1], action_dim)
+        self.log_std_min, self.log_std_max = log_std_min, log_std_max
+        low = torch.tensor(action_low, dtype=torch.float32)
+        high = torch.tensor(action_high, dtype=torch.float32)
+        self.register_buffer("action_center", (high + low) / 2, persistent=False)
+        self.register_buffer("action_half_range", (high - low) / 2, persistent=False)
+
+    def forward(self, inputs: Mapping[str, Tensor]) -> tuple[Tensor, Tensor]:
+        """Pre-squash Gaussian ``(mean, log_std)``, each ``(B, action_dim)``; ``log_std`` is
+        smoothly bounded to ``[log_std_min, log_std_max]``."""
+        h = self.trunk(self.encoder(inputs))
+        span = self.log_std_max - self.log_std_min
+        log_std = self.log_std_min + 0.5 * span * (torch.tanh(self.log_std(h)) + 1.0)
+        return self.mean(h), log_std
+
+    def squash(self, u: Tensor) -> Tensor:
+        """Pre-squash sample -> action in the box: ``center + half_range * tanh(u)``."""
+        return self.action_center + self.action_half_range * torch.tanh(u)
+
+    def deterministic(self, inputs: Mapping[str, Tensor]) -> Tensor:
+        """The deterministic action ``squash(mean)``, ``(B, action_dim)``."""
+        mean, _ = self(inputs)
+        return self.squash(mean)
+
+    def sample(
+        self, inputs: Mapping[str, Tensor], generator: torch.Generator | None = None
+    ) -> tuple[Tensor, Tensor]:
+        """A reparameterised action sample and its log-density in the action box, ``(B,)``
+        (Gaussian log-prob minus the tanh and rescaling Jacobians)."""
+        mean, log_std = self(inputs)
+        std = log_std.exp()
+        noise = torch.randn(mean.shape, generator=generator, device=mean.device, dtype=mean.dtype)
+        u = mean + std * noise
+        gaussian = -0.5 * noise.pow(2) - log_std - 0.5 * math.log(2 * math.pi)
+        # log(1 - tanh(u)^2), computed stably.
+        log_dtanh = 2.0 * (math.log(2.0) - u - F.softplus(-2.0 * u))
+        log_prob = (gaussian - log_dtanh - self.action_half_range.log()).sum(dim=-1)
+        return self.squash(u), log_prob

@@ -1,0 +1,263 @@
+"""Which dataset features each observation set feeds a ``uav_*`` policy, and how they are encoded.
+
+A policy input arrives in one of two encodings and both give the same network input:
+
+- the dataset's (``lerobot-train``): class maps are RGB palette images, float ``(B, 3, H, W)``
+  in [0, 1], under ``observation.occupancy`` / ``observation.images.semantic``;
+- the env's (``lerobot-eval``, ``uav-eval``): class maps are ids, ``(B, H, W)`` numbers, under
+  ``observation.<env key>`` (``observation.semantic`` for the semantic image).
+
+Whether an observation is batched is read from the depth line (in every set): ``(64,)`` is one
+observation, ``(B, 64)`` a batch; the class maps' encoding then follows from their rank. The
+canonical network inputs (:func:`encode_observation`), under the dataset keys, are:
+
+- class images: one-hot float32 ``(B, C, H, W)`` (occupancy 4 classes, semantic 6);
+- semantic line: one-hot float32 ``(B, 6, 64)``;
+- depth line: float32 ``(B, 64)`` divided by the sensor range (4 m);
+- velocities: float32 ``(B, 3)`` (mean/std-normalised afterwards by LeRobot's normaliser).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import torch
+from lerobot.configs import PolicyFeature
+from lerobot.utils.feature_utils import dataset_to_policy_features
+from torch import Tensor
+
+from uav_lerobot.data.features import (
+    CLASS_IMAGE_PALETTES,
+    OBSERVATION_FEATURES,
+    dataset_features,
+    red_channel_lookup,
+)
+from uav_lerobot.envs.observations import (
+    ANGULAR_VELOCITY,
+    DEPTH_LINE,
+    LINEAR_VELOCITY,
+    MAP_SIZE,
+    OBSERVATION_SETS,
+    OCCUPANCY,
+    SEMANTIC,
+    SEMANTIC_LINE,
+)
+from uav_lerobot.mapping.cells import NUM_MAP_CLASSES
+from uav_lerobot.scenes.semantics import NUM_SEMANTIC_CLASSES
+from uav_lerobot.sim.spec import DEFAULT_CAMERA
+
+OBS_PREFIX = "observation."
+InputKind = Literal["class_image", "class_line", "depth_line", "vector"]
+
+
+@dataclass(frozen=True)
+class InputSpec:
+    """One policy input: its env key, dataset key, encoding and network-side shape."""
+
+    env_key: str
+    kind: InputKind
+    #: ``(H, W)`` for class images, ``(length,)`` otherwise.
+    shape: tuple[int, ...]
+    num_classes: int = 0
+    description: str = ""
+
+    @property
+    def dataset_key(self) -> str:
+        """The LeRobot dataset feature key (``observation.images.semantic``...)."""
+        return OBSERVATION_FEATURES[self.env_key]
+
+    @property
+    def env_feature_key(self) -> str:
+        """The key ``lerobot-eval`` gives the env's observation: ``observation.<env key>``."""
+        return OBS_PREFIX + self.env_key
+
+    @property
+    def is_image(self) -> bool:
+        """Whether the input goes through a convolutional encoder."""
+        return self.kind == "class_image"
+
+    @property
+    def flat_dim(self) -> int:
+        """Width of a 1-D input once flattened (one-hot lines count ``classes x length``)."""
+        if self.kind == "class_line":
+            return self.num_classes * self.shape[0]
+        return self.shape[0]
+
+
+_W = DEFAULT_CAMERA.width
+INPUT_SPECS: dict[str, InputSpec] = {
+    OCCUPANCY: InputSpec(
+        OCCUPANCY,
+        "class_image",
+        (MAP_SIZE, MAP_SIZE),
+        NUM_MAP_CLASSES,
+        "egocentric occupancy map, one-hot agent/occupied/free/unknown",
+    ),
+    SEMANTIC: InputSpec(
+        SEMANTIC,
+        "class_image",
+        (DEFAULT_CAMERA.height, _W),
+        NUM_SEMANTIC_CLASSES,
+        "semantic image, one-hot 6 classes",
+    ),
+    DEPTH_LINE: InputSpec(DEPTH_LINE, "depth_line", (_W,), 0, "depth line (centre row), m / 4"),
+    SEMANTIC_LINE: InputSpec(
+        SEMANTIC_LINE,
+        "class_line",
+        (_W,),
+        NUM_SEMANTIC_CLASSES,
+        "semantic line (centre row), one-hot 6 classes",
+    ),
+    LINEAR_VELOCITY: InputSpec(LINEAR_VELOCITY, "vector", (3,), 0, "linear velocity, mean/std"),
+    ANGULAR_VELOCITY: InputSpec(ANGULAR_VELOCITY, "vector", (3,), 0, "angular velocity, mean/std"),
+}
+#: Inputs normalised with dataset statistics (MEAN_STD); every other input has a fixed encoding.
+NORMALISED_KINDS: frozenset[str] = frozenset({"vector"})
+
+
+def input_specs(observations: str) -> tuple[InputSpec, ...]:
+    """The inputs of observation set ``observations`` (``O1``..``O6``): images first, then the
+    1-D inputs, each group in the set's order (the network's concatenation order)."""
+    if observations not in OBSERVATION_SETS:
+        raise ValueError(
+            f"unknown observation set {observations!r}: use one of {', '.join(OBSERVATION_SETS)}"
+        )
+    specs = [INPUT_SPECS[k] for k in OBSERVATION_SETS[observations]]
+    return tuple([s for s in specs if s.is_image] + [s for s in specs if not s.is_image])
+
+
+def input_feature_keys(observations: str) -> tuple[str, ...]:
+    """The dataset feature keys observation set ``observations`` reads."""
+    return tuple(s.dataset_key for s in input_specs(observations))
+
+
+def normalised_feature_keys(observations: str) -> tuple[str, ...]:
+    """The dataset feature keys of ``observations`` that need MEAN_STD dataset statistics."""
+    return tuple(s.dataset_key for s in input_specs(observations) if s.kind in NORMALISED_KINDS)
+
+
+def sets_supported_by(feature_keys: set[str] | frozenset[str]) -> list[str]:
+    """The observation sets whose every input is among ``feature_keys`` (dataset or env keys)."""
+    return [
+        name
+        for name in OBSERVATION_SETS
+        if all(
+            s.dataset_key in feature_keys or s.env_feature_key in feature_keys
+            for s in input_specs(name)
+        )
+    ]
+
+
+def dataset_input_features() -> dict[str, PolicyFeature]:
+    """LeRobot's ``PolicyFeature`` view of every uav-lerobot dataset feature (what
+    ``lerobot-train`` derives from ``meta/info.json``), for building policies without a dataset."""
+    return dataset_to_policy_features(dataset_features())
+
+
+def _class_ids_from_palette(image: Tensor, env_key: str) -> Tensor:
+    """``(B, 3, H, W)`` float palette image in [0, 1] -> ``(B, H, W)`` int64 class ids, read
+    from the red channel alone (unique per class, ``red_channel_lookup``)."""
+    palette = CLASS_IMAGE_PALETTES[OBSERVATION_FEATURES[env_key]]
+    red = torch.round(image[:, 0].to(torch.float32) * 255.0)
+    if red.numel() and (red.min() < 0 or red.max() > 255):
+        raise ValueError(f"{env_key}: palette image values must lie in [0, 1]")
+    lut = torch.from_numpy(red_channel_lookup(palette)).to(image.device)
+    ids = lut[red.to(torch.int64)]
+    if (ids < 0).any():
+        raise ValueError(f"{env_key}: image holds colours outside the class palette")
+    return ids
+
+
+def _one_hot(ids: Tensor, num_classes: int) -> Tensor:
+    """``(B, *S)`` int64 ids -> ``(B, num_classes, *S)`` float32 one-hot, built channels-last
+    (for images that is ``torch.channels_last`` memory, what the encoder's convs prefer)."""
+    out = torch.zeros((*ids.shape, num_classes), device=ids.device)
+    out.scatter_(-1, ids.unsqueeze(-1), 1.0)
+    return out.movedim(-1, 1)
+
+
+def _class_ids_from_numbers(values: Tensor, spec: InputSpec) -> Tensor:
+    """Class ids stored as numbers (any dtype) -> int64, checked to be integers in range."""
+    ids = torch.round(values.to(torch.float32))
+    if not torch.equal(ids, values.to(torch.float32)):
+        raise ValueError(f"{spec.env_key}: class ids must be whole numbers")
+    if ids.numel() and (ids.min() < 0 or ids.max() >= spec.num_classes):
+        raise ValueError(
+            f"{spec.env_key}: class ids must lie in [0, {spec.num_classes - 1}], "
+            f"got {ids.min().item():g}..{ids.max().item():g}"
+        )
+    return ids.to(torch.int64)
+
+
+def _encode_class_image(value: Tensor, spec: InputSpec, batched: bool) -> Tensor:
+    h, w = spec.shape
+    rank = value.dim() - int(batched)
+    if rank == 3 and tuple(value.shape[-3:]) == (3, h, w):
+        ids = _class_ids_from_palette(value if batched else value.unsqueeze(0), spec.env_key)
+    elif rank == 2 and tuple(value.shape[-2:]) == (h, w):
+        ids = _class_ids_from_numbers(value if batched else value.unsqueeze(0), spec)
+    else:
+        raise ValueError(
+            f"{spec.env_key}: expected a palette image (3, {h}, {w}) or class ids ({h}, {w}), "
+            f"{'with' if batched else 'without'} a batch dimension; got {tuple(value.shape)}"
+        )
+    return _one_hot(ids, spec.num_classes)
+
+
+def _encode_vector(value: Tensor, spec: InputSpec, batched: bool) -> Tensor:
+    expected = (spec.shape[0],)
+    if tuple(value.shape[int(batched) :]) != expected or value.dim() != 1 + int(batched):
+        raise ValueError(
+            f"{spec.env_key}: expected shape {'(B, ' if batched else '('}{expected[0]}), "
+            f"got {tuple(value.shape)}"
+        )
+    value = value if batched else value.unsqueeze(0)
+    if spec.kind == "class_line":
+        ids = _class_ids_from_numbers(value, spec)
+        return _one_hot(ids, spec.num_classes)
+    return value.to(torch.float32)
+
+
+def _find_input(observation: Mapping[str, Any], spec: InputSpec) -> Any:
+    """The value of ``spec`` in ``observation``, under its dataset key or its env key."""
+    for key in (spec.dataset_key, spec.env_feature_key):
+        if key in observation:
+            return observation[key]
+    raise KeyError(spec.dataset_key)
+
+
+def encode_observation(
+    observation: Mapping[str, Any], observations: str, depth_max_m: float
+) -> dict[str, Tensor]:
+    """The canonical network inputs of set ``observations`` from a dataset item/batch or an env
+    observation/batch (see the module docstring), keyed by dataset feature key.
+
+    Raises ``KeyError`` naming the missing input and ``ValueError`` on a shape or a value that
+    fits neither encoding."""
+    specs = input_specs(observations)
+    missing = [
+        s
+        for s in specs
+        if s.dataset_key not in observation and s.env_feature_key not in observation
+    ]
+    if missing:
+        names = ", ".join(f"{s.dataset_key!r} (env: {s.env_feature_key!r})" for s in missing)
+        raise KeyError(
+            f"uav policy with observations={observations} needs {names}; the observation has "
+            f"{', '.join(sorted(observation)) or 'no keys'}"
+        )
+    depth = torch.as_tensor(_find_input(observation, INPUT_SPECS[DEPTH_LINE]))
+    batched = depth.dim() == 2
+    encoded: dict[str, Tensor] = {}
+    for spec in specs:
+        value = torch.as_tensor(_find_input(observation, spec))
+        if spec.kind == "class_image":
+            encoded[spec.dataset_key] = _encode_class_image(value, spec, batched)
+        else:
+            vector = _encode_vector(value, spec, batched)
+            encoded[spec.dataset_key] = (
+                vector / depth_max_m if spec.kind == "depth_line" else vector
+            )
+    return encoded

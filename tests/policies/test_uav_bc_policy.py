@@ -1,0 +1,129 @@
+"""``uav_bc`` policy: the BC loss and its padding mask, action bounds, bit-exact reloads."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import torch
+from lerobot.policies.factory import make_pre_post_processors
+from lerobot_policy_uav.configuration_uav_bc import UAVBCConfig
+from lerobot_policy_uav.modeling_uav_bc import UAVBCPolicy, masked_l1_loss
+from lerobot_policy_uav.processor_uav_bc import make_uav_bc_pre_post_processors
+
+VELOCITY_STATS = {
+    k: {"mean": torch.zeros(3), "std": torch.ones(3)}
+    for k in ("observation.linear_velocity", "observation.angular_velocity")
+}
+
+B = 8
+
+
+def _raw_batch(seed: int = 0) -> dict[str, torch.Tensor]:
+    """A random env-encoded batch of every observation plus expert actions."""
+    g = torch.Generator().manual_seed(seed)
+    return {
+        "observation.occupancy": torch.randint(0, 4, (B, 64, 64), generator=g).float(),
+        "observation.semantic": torch.randint(0, 6, (B, 48, 64), generator=g).float(),
+        "observation.depth_line": 4.0 * torch.rand(B, 64, generator=g),
+        "observation.semantic_line": torch.randint(0, 6, (B, 64), generator=g).float(),
+        "observation.linear_velocity": torch.randn(B, 3, generator=g),
+        "observation.angular_velocity": torch.randn(B, 3, generator=g),
+        "action": torch.stack([torch.rand(B, generator=g), 2 * torch.rand(B, generator=g) - 1], 1),
+    }
+
+
+def _policy(make_config, observations: str = "O6", **fields: object) -> UAVBCPolicy:
+    torch.manual_seed(0)
+    return UAVBCPolicy(make_config(observations, **fields))
+
+
+def test_masked_l1_ignores_padded_samples() -> None:
+    predicted = torch.tensor([[0.5, 0.0], [0.0, 0.0], [1.0, 1.0]])
+    target = torch.tensor([[0.0, 1.0], [9.0, 9.0], [1.0, 0.0]])
+    loss, per_component = masked_l1_loss(predicted, target, torch.tensor([False, True, False]))
+    torch.testing.assert_close(per_component, torch.tensor([0.25, 1.0]))
+    torch.testing.assert_close(loss, torch.tensor(0.625))
+    full, _ = masked_l1_loss(predicted, target)
+    torch.testing.assert_close(full, (predicted - target).abs().mean())
+    empty, _ = masked_l1_loss(predicted, target, torch.ones(3, 1, dtype=torch.bool))
+    assert empty.item() == 0.0
+
+
+def test_forward_is_the_masked_l1_of_the_deterministic_action(make_config) -> None:
+    policy = _policy(make_config)
+    pre, _ = make_uav_bc_pre_post_processors(policy.config, VELOCITY_STATS)
+    batch = pre(_raw_batch())
+    loss, info = policy.forward(batch)
+    predicted = policy.actor.deterministic(batch)
+    torch.testing.assert_close(loss, (predicted - batch["action"]).abs().mean())
+    assert set(info) == {"l1_forward", "l1_yaw"}
+    padded = dict(batch, action=batch["action"].clone())
+    padded["action"][:3] = 100.0
+    padded["action_is_pad"] = torch.tensor([True] * 3 + [False] * (B - 3))
+    masked, _ = policy.forward(padded)
+    torch.testing.assert_close(masked, (predicted[3:] - batch["action"][3:]).abs().mean())
+    masked.backward()
+    untrained = {n for n, p in policy.named_parameters() if p.grad is None}
+    assert untrained == {"actor.log_std.weight", "actor.log_std.bias"}  # BC fits the mean only
+
+
+def test_actions_are_deterministic_by_default_and_inside_the_box(make_config) -> None:
+    policy = _policy(make_config).eval()
+    pre, post = make_uav_bc_pre_post_processors(policy.config, VELOCITY_STATS)
+    batch = pre(_raw_batch())
+    action = post(policy.select_action(batch))
+    assert action.shape == (B, 2)
+    assert torch.equal(action, policy.actor.deterministic(batch))
+    assert torch.equal(policy.predict_action_chunk(batch), action.unsqueeze(1))
+    sampler = _policy(make_config, sample_actions=True).eval()
+    samples = torch.stack([sampler.select_action(batch) for _ in range(4)])
+    assert not torch.equal(samples[0], samples[1])
+    for a in (action, samples.reshape(-1, 2)):
+        assert (a[:, 0] >= 0).all() and (a[:, 0] <= 1).all()
+        assert (a[:, 1] >= -1).all() and (a[:, 1] <= 1).all()
+
+
+def test_sample_log_prob_is_the_squashed_gaussian_density(make_config) -> None:
+    policy = _policy(make_config)
+    actor = policy.actor
+    batch = make_uav_bc_pre_post_processors(policy.config, VELOCITY_STATS)[0](_raw_batch())
+    g = torch.Generator().manual_seed(1)
+    action, log_prob = actor.sample(batch, generator=g)
+    mean, log_std = actor(batch)
+    # Invert the squash and apply the change of variables by hand.
+    y = (action - actor.action_center) / actor.action_half_range
+    u = torch.atanh(y.clamp(-1 + 1e-6, 1 - 1e-6))
+    normal = torch.distributions.Normal(mean, log_std.exp())
+    expected = (normal.log_prob(u) - torch.log(actor.action_half_range * (1 - y**2))).sum(-1)
+    torch.testing.assert_close(log_prob, expected, rtol=1e-3, atol=1e-3)
+
+
+def _save(policy: UAVBCPolicy, pre, post, path: Path) -> None:
+    policy.save_pretrained(path)
+    pre.save_pretrained(path)
+    post.save_pretrained(path)
+
+
+@pytest.mark.parametrize("observations", ["O4", "O5", "O6"])
+def test_reload_reproduces_actions_bit_exactly(
+    observations: str, make_config, tmp_path: Path
+) -> None:
+    policy = _policy(make_config, observations).eval()
+    pre, post = make_uav_bc_pre_post_processors(policy.config, VELOCITY_STATS)
+    raw = _raw_batch(seed=5)
+    before = post(policy.select_action(pre(dict(raw))))
+    _save(policy, pre, post, tmp_path)
+    assert {
+        "config.json",
+        "model.safetensors",
+        "policy_preprocessor.json",
+        "policy_postprocessor.json",
+    } <= {p.name for p in tmp_path.iterdir()}
+    config = UAVBCConfig.from_pretrained(tmp_path)
+    reloaded = UAVBCPolicy.from_pretrained(tmp_path, config=config)
+    pre2, post2 = make_pre_post_processors(config, pretrained_path=str(tmp_path))
+    after = post2(reloaded.select_action(pre2(dict(raw))))
+    assert torch.equal(before, after)
+    assert config.observations == observations
+    assert list(config.input_features) == list(policy.config.input_features)
