@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from uav_lerobot.data.features import CLASS_IMAGE_PALETTES, OBSERVATION_FEATURES
 from uav_lerobot.envs.observations import ALL_KEYS, resolve_observation_keys
 from uav_lerobot.experts.base import ScriptedPilot
 
@@ -99,13 +100,21 @@ def observation_batch(
 ) -> dict[str, torch.Tensor]:
     """Env observations as policy inputs: ``observation.<key>`` float32 tensors of shape
     ``(1, *input_shapes[name])`` (the env array reshaped when only the layout differs, e.g.
-    a 48x64 depth image for a 1x48x64 feature). Raises :class:`CheckpointError` on a
+    a 48x64 depth image for a 1x48x64 feature). Dataset keys are mapped back to env keys
+    (``observation.images.semantic`` -> ``semantic``); class maps stored as palette images in
+    datasets are passed as the env's class ids with a batch dimension, which the ``uav_*``
+    processors one-hot exactly like the palette form. Raises :class:`CheckpointError` on a
     missing key or an incompatible size."""
     import torch
 
+    env_keys = {dataset_key: env_key for env_key, dataset_key in OBSERVATION_FEATURES.items()}
     batch = {}
     for name, shape in input_shapes.items():
-        key = name.removeprefix(OBS_PREFIX)
+        key = env_keys.get(name, name.removeprefix(OBS_PREFIX))
+        if name in CLASS_IMAGE_PALETTES and key in obs:
+            ids = torch.from_numpy(np.asarray(obs[key], dtype=np.float32))
+            batch[name] = ids.unsqueeze(0).to(device)
+            continue
         if key not in obs:
             raise CheckpointError(
                 f"the policy needs {name!r} but the env gave only {', '.join(sorted(obs))}"
