@@ -65,11 +65,10 @@ class SensorOnlyEnv:
     @property
     def runtime(self):
         rt = self._env.runtime
-        grid = SimpleNamespace(states=rt.grid.states, spec=rt.grid.spec)
         return SimpleNamespace(
-            grid=grid,
-            world=rt.world,
-            camera=rt.camera,
+            grid=SimpleNamespace(states=rt.grid.states, spec=rt.grid.spec),
+            world=SimpleNamespace(pose=rt.world.pose),
+            camera=SimpleNamespace(line_azimuths=rt.camera.line_azimuths),
             plan=_Forbidden("plan"),
             room_rects=_Forbidden("room_rects"),
         )
