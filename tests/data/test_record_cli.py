@@ -1,6 +1,5 @@
 """``uav-record``: options, recipes, resume, real kill -9 / Ctrl-C, and LeRobot's own tools."""
 
-import importlib.util
 import signal
 import subprocess
 import sys
@@ -107,11 +106,8 @@ def test_make_pilot() -> None:
     assert make_pilot("reactive").kind == "reactive"
     with pytest.raises(RecorderError, match="unknown expert"):
         make_pilot("autopilot")
-    for expert in ("frontier", "gamepad"):
-        module = "frontier" if expert == "frontier" else "teleop"
-        if importlib.util.find_spec(f"uav_lerobot.experts.{module}") is None:
-            with pytest.raises(RecorderError, match="not available"):
-                make_pilot(expert)
+    assert make_pilot("frontier").kind == "frontier"
+    assert make_pilot("frontier", mode="challenging").kind == "frontier_challenging"
 
 
 def test_records_resumes_and_refuses(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -249,10 +245,6 @@ def test_lerobot_dataset_viz_writes_an_rrd(two_datasets: tuple[Path, Path], tmp_
     assert len(rrd) == 1 and rrd[0].stat().st_size > 10_000
 
 
-@pytest.mark.skipif(
-    importlib.util.find_spec("uav_lerobot.experts.frontier") is None,
-    reason="uav_lerobot.experts.frontier is not written yet",
-)
 def test_frontier_episode(tmp_path: Path) -> None:
     root = tmp_path / "ds"
     args = [

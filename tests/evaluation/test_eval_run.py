@@ -17,10 +17,9 @@ import pytest
 
 from uav_lerobot.evaluation.config import EvalConfig, PolicyArgs, plan_evaluation
 from uav_lerobot.evaluation.pipeline import evaluate
-from uav_lerobot.evaluation.policies import frontier_available
 
 CLI = [sys.executable, "-m", "uav_lerobot.evaluation.cli"]
-POLICIES = "random,frontier" if frontier_available() else "random"
+POLICIES = "random,frontier"
 SUMMARY_KEYS = {
     "n_episodes",
     "coverage_mean",
@@ -130,7 +129,6 @@ def test_results_do_not_depend_on_the_worker_count(tmp_path):
         assert np.array_equal(vmap.observed, two.visitation[key].observed)
 
 
-@pytest.mark.skipif(not frontier_available(), reason="needs the frontier expert (long episodes)")
 def test_ctrl_c_stops_the_workers_and_keeps_finished_episodes(tmp_path):
     out = tmp_path / "eval"
     # 180 random episodes (seconds each) come first, then 180 frontier ones (a minute or more

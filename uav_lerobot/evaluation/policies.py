@@ -7,7 +7,6 @@ from the episode.
 
 from __future__ import annotations
 
-import importlib.util
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,7 +26,6 @@ if TYPE_CHECKING:
 BUILTIN_POLICIES: tuple[str, ...] = ("frontier", "random")
 #: Observation set of the baselines unless ``--observations`` says otherwise.
 DEFAULT_OBSERVATIONS = "O4"
-_FRONTIER_MODULE = "uav_lerobot.experts.frontier"
 
 PilotFactory = Callable[[int], "Pilot"]
 
@@ -55,11 +53,6 @@ class RandomPilot(ScriptedPilot):
     def act(self, env: ExploreEnv, obs: dict[str, np.ndarray]) -> np.ndarray:
         """A fresh uniform action; ignores the observation."""
         return self._rng.uniform((0.0, -1.0), (1.0, 1.0)).astype(np.float32)
-
-
-def frontier_available() -> bool:
-    """Whether the frontier expert module exists in this checkout."""
-    return importlib.util.find_spec(_FRONTIER_MODULE) is not None
 
 
 def _checkpoint_label(path: Path, policy_type: str) -> str:
@@ -90,8 +83,6 @@ def resolve_policies(
             f"{', '.join(BUILTIN_POLICIES)}; use --policy.path=DIR for a LeRobot checkpoint"
         )
     if "frontier" in names:
-        if not frontier_available():
-            raise ValueError(f"the frontier expert ({_FRONTIER_MODULE}) is not in this checkout")
         from uav_lerobot.experts.frontier import MODES
 
         if frontier_mode not in MODES:
