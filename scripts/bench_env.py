@@ -3,9 +3,10 @@
 Usage: ``python scripts/bench_env.py [--scene train_1] [--steps 4000]``.
 
 Prints, for one core, policy steps/s with random actions (resets included) for O4 with each
-controller and for O3 (full 48x64 images), the batched vector env's steps/s on 2 worker
-processes, and the cost of the bare primitives of one step (64-ray ``mj_multiRay`` + 25 MuJoCo
-substeps + grid update) with the env's O4-ideal rate as a fraction of the primitives' limit.
+controller and for O3 (full 48x64 images), the batched vector env's steps/s on 2 cores
+(alternating with one-core rounds), and the cost of the bare primitives of one step (64-ray
+``mj_multiRay`` + 25 MuJoCo substeps + grid update) with the env's O4-ideal rate as a
+fraction of the primitives' limit.
 """
 
 from __future__ import annotations
@@ -47,7 +48,7 @@ def single_env_rate(steps: int, **kwargs) -> tuple[float, int]:
 
 
 def vector_env_rate(steps: int, num_envs: int, num_workers: int, **kwargs) -> float:
-    """Total steps/s of the batched vector env."""
+    """Total steps/s of the batched vector env (this process plus ``num_workers`` workers)."""
     venv = BatchedVectorEnv(num_envs, kwargs, num_workers=num_workers)
     rng = np.random.default_rng(0)
     venv.reset(seed=0)
@@ -81,8 +82,9 @@ def primitives_us(scene: str) -> dict[str, float]:
     scan = rt.camera.cast_line(d, x, y, z, yaw)
 
     def ray() -> None:
-        mujoco.mj_multiRay(m, d, pnt, vec, groups, 1, rt.world.scene.drone_body_id, geomid, dist,
-                           None, 64, 4.0)
+        mujoco.mj_multiRay(
+            m, d, pnt, vec, groups, 1, rt.world.scene.drone_body_id, geomid, dist, None, 64, 4.0
+        )
 
     def grid() -> None:
         rt.grid.reset()
@@ -106,15 +108,25 @@ def main() -> None:
     parser.add_argument("--scene", default="train_1")
     parser.add_argument("--steps", type=int, default=4000)
     parser.add_argument("--num-envs", type=int, default=8)
+    parser.add_argument(
+        "--rounds", type=int, default=5, help="alternating vector / one-core rounds"
+    )
     args = parser.parse_args()
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-          f"python {platform.python_version()}, mujoco {mujoco.__version__}; scene {args.scene}")
+    print(
+        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+        f"python {platform.python_version()}, mujoco {mujoco.__version__}; scene {args.scene}"
+    )
 
     rates = {}
     for label, kwargs, steps, target in (
         ("O4 ideal", {"observations": "O4", "controller": "ideal"}, args.steps, 4000),
         ("O4 quadrotor", {"observations": "O4", "controller": "quadrotor"}, args.steps // 2, 1200),
-        ("O3 ideal (full images)", {"observations": "O3", "controller": "ideal"}, args.steps // 4, 500),
+        (
+            "O3 ideal (full images)",
+            {"observations": "O3", "controller": "ideal"},
+            args.steps // 4,
+            500,
+        ),
     ):
         rate, resets = single_env_rate(steps, scene=args.scene, **kwargs)
         rates[label] = rate
@@ -123,12 +135,26 @@ def main() -> None:
     prim = primitives_us(args.scene)
     limit = 1e6 / prim["total"]
     print("primitives per step: " + ", ".join(f"{k} {v:.1f} us" for k, v in prim.items()))
-    print(f"primitives' limit {limit:.0f} steps/s; O4 ideal reaches "
-          f"{100 * rates['O4 ideal'] / limit:.0f}% of it (target >= 70%)")
+    print(
+        f"primitives' limit {limit:.0f} steps/s; O4 ideal reaches "
+        f"{100 * rates['O4 ideal'] / limit:.0f}% of it (target >= 70%)"
+    )
 
-    vec = vector_env_rate(args.steps * 2, args.num_envs, 2, scene=args.scene, observations="O4")
-    print(f"vector env, {args.num_envs} envs on 2 workers: {vec:8.0f} steps/s = "
-          f"{vec / rates['O4 ideal']:.2f}x one core (target >= 1.5x)")
+    # This VM's speed drifts by +-30 % within a minute, so the vector env and one core are
+    # measured in alternating rounds and each round's ratio is reported.
+    ratios = []
+    for _ in range(args.rounds):
+        one, _ = single_env_rate(args.steps, scene=args.scene, observations="O4")
+        vec = vector_env_rate(args.steps * 2, args.num_envs, 1, scene=args.scene, observations="O4")
+        ratios.append(vec / one)
+        print(
+            f"vector env, {args.num_envs} envs on 2 cores (this process + 1 worker): {vec:8.0f} "
+            f"steps/s vs one core {one:.0f} = {vec / one:.2f}x"
+        )
+    print(
+        f"vector env median {np.median(ratios):.2f}x one core over {args.rounds} rounds "
+        f"(target >= 1.5x)"
+    )
 
 
 if __name__ == "__main__":

@@ -27,7 +27,7 @@ def _single_rollouts(num_envs: int, actions: np.ndarray, seed: int) -> list[list
     return out
 
 
-@pytest.mark.parametrize("num_workers", [0, 2])
+@pytest.mark.parametrize("num_workers", [0, 1, 2])
 def test_vector_env_equals_single_envs(num_workers: int) -> None:
     num_envs, steps, seed = 3, 12, 5
     rng = np.random.default_rng(0)

@@ -1,17 +1,33 @@
-"""A batched vector env: several :class:`ExploreEnv` per worker process, observations in shared memory.
+"""A batched vector env: groups of :class:`ExploreEnv` stepped in parallel via shared memory.
 
-One env step costs ~0.2-0.3 ms here, about what a pipe round trip costs, so gymnasium's
-``AsyncVectorEnv`` (one env per process) spends as much time talking as stepping. This vector
-env gives each of ``num_workers`` processes a contiguous group of envs that it steps in a loop,
-writes observations straight into shared-memory arrays, and sends back only rewards, flags and
-infos. Autoreset follows gymnasium's ``SAME_STEP`` mode: when an episode ends, the returned
-observation is the next episode's first one and ``infos["final_obs"]`` / ``infos["final_info"]``
-hold the last one (what LeRobot's eval and off-policy RL expect).
+One env step costs ~0.2 ms here, about what a pipe round trip plus pickling an info dict costs,
+so gymnasium's ``AsyncVectorEnv`` (one env per process, everything pickled) spends as much time
+talking as stepping. Here the envs are split into contiguous groups: this process steps the
+first group itself and each of ``num_workers`` worker processes steps one of the others.
+
+- Everything a step returns that has a fixed shape lives in one shared-memory *step table*: the
+  actions, the observations, rewards, flags and the numeric info entries (coverage, time, pose,
+  reward terms, ...). Only what an episode end produces (its final observation and info) and
+  non-numeric info entries that changed (the scene name, sent once and cached) are pickled.
+- A step is handed over through a shared sequence counter that the workers spin on, not through
+  a pipe: on this VM waking a process that blocked on a pipe costs more than the step itself.
+  A worker that has seen no step for ``spin_s`` seconds sleeps on its pipe instead (so it does
+  not steal a core from, e.g., gradient updates) and is woken with a message.
+
+Autoreset follows gymnasium's ``SAME_STEP`` mode: when an episode ends, the returned observation
+is the next episode's first one and ``infos["final_obs"]`` / ``infos["final_info"]`` hold the last
+one (what LeRobot's eval and off-policy RL expect). Infos are batched exactly like gymnasium's
+``VectorEnv._add_info``: one array per key plus a ``_key`` mask of the envs that reported it.
 """
 
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from multiprocessing.shared_memory import SharedMemory
 from typing import Any
@@ -23,35 +39,25 @@ from gymnasium.vector.utils import batch_space
 
 from uav_lerobot.envs.explore_env import ExploreEnv
 
+_SCALARS = (bool, int, float)
+# Thread pools that would oversubscribe the cores when every worker starts its own.
+_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
 
 def _split(num_envs: int, num_workers: int) -> list[range]:
     bounds = np.linspace(0, num_envs, num_workers + 1).round().astype(int)
     return [range(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:], strict=True) if b > a]
 
 
-def _shared_arrays(
-    space: spaces.Dict, num_envs: int, names: dict[str, str] | None
-) -> tuple[dict[str, np.ndarray], dict[str, SharedMemory]]:
-    """Attach to (names given) or create one shared buffer per observation key."""
-    arrays, blocks = {}, {}
-    for key, sub in space.spaces.items():
-        shape = (num_envs, *sub.shape)
-        nbytes = int(np.prod(shape)) * np.dtype(sub.dtype).itemsize
-        if names is None:
-            block = SharedMemory(create=True, size=max(nbytes, 1))
-        else:
-            block = SharedMemory(name=names[key])
-        blocks[key] = block
-        arrays[key] = np.ndarray(shape, dtype=sub.dtype, buffer=block.buf)
-    return arrays, blocks
+def _is_numeric(value: Any) -> bool:
+    return type(value) in _SCALARS or isinstance(value, np.number | np.ndarray)
 
 
 def _stack_infos(infos: list[dict[str, Any]]) -> dict[str, Any]:
     """Batch per-env info dicts the way gymnasium's ``VectorEnv._add_info`` does, in one pass.
 
     Each key becomes an array over envs (numeric scalars and arrays keep their dtype, anything
-    else is an object array) with a boolean ``_key`` mask of the envs that reported it. This is
-    ~5x cheaper than calling ``_add_info`` per env and key, which matters at ~0.2 ms per step.
+    else is an object array) with a boolean ``_key`` mask of the envs that reported it.
     """
     n = len(infos)
     keys: dict[str, None] = {}
@@ -61,7 +67,7 @@ def _stack_infos(infos: list[dict[str, Any]]) -> dict[str, Any]:
     for key in keys:
         present = [i for i, info in enumerate(infos) if key in info]
         sample = infos[present[0]][key]
-        if type(sample) in (int, float, bool) or isinstance(sample, np.number):
+        if type(sample) in _SCALARS or isinstance(sample, np.number):
             array = np.zeros(n, dtype=type(sample))
         elif isinstance(sample, np.ndarray):
             array = np.zeros((n, *sample.shape), dtype=sample.dtype)
@@ -75,70 +81,252 @@ def _stack_infos(infos: list[dict[str, Any]]) -> dict[str, Any]:
     return out
 
 
-def _write(arrays: dict[str, np.ndarray], index: int, obs: dict[str, np.ndarray]) -> None:
-    for key, value in obs.items():
-        arrays[key][index] = value
+@dataclass(frozen=True)
+class StepTable:
+    """Layout of the shared step table: name -> (shape per env, dtype) and the numeric info keys."""
+
+    fields: dict[str, tuple[tuple[int, ...], str]]
+    obs_keys: tuple[str, ...]
+    info_keys: tuple[str, ...]
+
+    @classmethod
+    def probe(cls, env: ExploreEnv) -> StepTable:
+        """Derive the layout from one reset and one step of ``env`` (which is then reset again)."""
+        _, reset_info = env.reset(seed=0)
+        step_info = env.step(np.zeros(env.action_space.shape, env.action_space.dtype))[4]
+        fields: dict[str, tuple[tuple[int, ...], str]] = {
+            "action": (env.action_space.shape, env.action_space.dtype.str),
+            "reward": ((), np.dtype(np.float64).str),
+            "terminated": ((), np.dtype(np.bool_).str),
+            "truncated": ((), np.dtype(np.bool_).str),
+        }
+        obs_keys = tuple(env.observation_space.spaces)
+        for key, sub in env.observation_space.spaces.items():
+            fields[f"obs/{key}"] = (sub.shape, sub.dtype.str)
+        info_keys = []
+        for key, value in {**reset_info, **step_info}.items():
+            if _is_numeric(value):
+                dtype = value.dtype if isinstance(value, np.ndarray | np.number) else type(value)
+                fields[f"info/{key}"] = (np.shape(value), np.dtype(dtype).str)
+                info_keys.append(key)
+        fields["info_present"] = ((len(info_keys),), np.dtype(np.bool_).str)
+        return cls(fields, obs_keys, tuple(info_keys))
+
+    def allocate(
+        self, num_envs: int, names: dict[str, str] | None = None, shared: bool = True
+    ) -> tuple[dict[str, np.ndarray], list[SharedMemory]]:
+        """Arrays ``(num_envs, *shape)`` per field: new shared blocks, the named ones, or plain."""
+        arrays, blocks = {}, []
+        for name, (shape, dtype) in self.fields.items():
+            full = (num_envs, *shape)
+            if not shared:
+                arrays[name] = np.zeros(full, dtype)
+                continue
+            nbytes = max(int(np.prod(full)) * np.dtype(dtype).itemsize, 1)
+            block = (
+                SharedMemory(create=True, size=nbytes)
+                if names is None
+                else SharedMemory(name=names[name])
+            )
+            blocks.append(block)
+            arrays[name] = np.ndarray(full, dtype=dtype, buffer=block.buf)
+        return arrays, blocks
+
+
+class EnvGroup:
+    """Envs ``indices`` of a vector env, writing their results into the step table ``arrays``.
+
+    Runs inside a worker process, or in the main process when the vector env has no workers.
+    Non-numeric info entries are reported only when they differ from what was last reported.
+    """
+
+    def __init__(
+        self,
+        indices: range,
+        env_kwargs: dict[str, Any],
+        table: StepTable,
+        arrays: dict[str, np.ndarray],
+    ):
+        self.indices = indices
+        self.envs = [ExploreEnv(**env_kwargs) for _ in indices]
+        self.table = table
+        self.arrays = arrays
+        self._key_slot = {key: k for k, key in enumerate(table.info_keys)}
+        self._reported: list[dict[str, Any]] = [{} for _ in indices]
+
+    def _write(
+        self, k: int, obs: dict[str, np.ndarray], info: dict[str, Any]
+    ) -> dict[str, Any] | None:
+        """Write env ``k``'s observation and numeric infos; return its other infos if changed."""
+        i, arrays = self.indices[k], self.arrays
+        for key, value in obs.items():
+            arrays[f"obs/{key}"][i] = value
+        present = arrays["info_present"][i]
+        present[:] = False
+        extra = {}
+        for key, value in info.items():
+            slot = self._key_slot.get(key)
+            if slot is None:
+                extra[key] = value
+            else:
+                arrays[f"info/{key}"][i] = value
+                present[slot] = True
+        last = self._reported[k]
+        unchanged = extra.keys() == last.keys() and all(
+            type(v) in (str, *_SCALARS) and type(last[key]) is type(v) and last[key] == v
+            for key, v in extra.items()
+        )
+        if unchanged:
+            return None
+        self._reported[k] = extra
+        return extra
+
+    def reset(
+        self, seeds: list[int | None], options: dict[str, Any] | None
+    ) -> list[tuple[int, dict]]:
+        """Reset every env; return the (env index, other infos) that changed."""
+        changed = []
+        for k, env in enumerate(self.envs):
+            obs, info = env.reset(seed=seeds[k], options=options)
+            extra = self._write(k, obs, info)
+            if extra is not None:
+                changed.append((self.indices[k], extra))
+        return changed
+
+    def step(self) -> tuple[list[tuple[int, dict]], list[tuple[int, dict, dict]]]:
+        """Step every env with its row of ``arrays["action"]``; autoreset finished episodes.
+
+        Returns the (env index, other infos) that changed and the (env index, final observation,
+        final info) of the episodes that ended.
+        """
+        arrays, changed, finals = self.arrays, [], []
+        for k, env in enumerate(self.envs):
+            i = self.indices[k]
+            obs, reward, terminated, truncated, info = env.step(arrays["action"][i])
+            arrays["reward"][i], arrays["terminated"][i], arrays["truncated"][i] = (
+                reward,
+                terminated,
+                truncated,
+            )
+            if terminated or truncated:
+                finals.append((i, obs, info))
+                obs, info = env.reset()
+            extra = self._write(k, obs, info)
+            if extra is not None:
+                changed.append((i, extra))
+        return changed, finals
+
+    def close(self) -> None:
+        """Close every env."""
+        for env in self.envs:
+            env.close()
+
+
+# Control block: word 0 is the step sequence number written by the main process; worker ``w``
+# owns words 1 + 3w .. 3 + 3w: the last sequence it finished, whether a pickled reply waits on its
+# pipe, and whether it is asleep on the pipe.
+_SEQ, _ACK, _REPLY, _ASLEEP = 0, 0, 1, 2
+_WAKE_POLL_S = 0.001  # a sleeping worker also looks at the counter this often
+
+
+def _control_words(buf: Any, num_workers: int) -> np.ndarray:
+    return np.ndarray((1 + 3 * num_workers,), np.int64, buffer=buf)
 
 
 def _worker(
     conn: Connection,
+    worker: int,
     indices: range,
     env_kwargs: dict[str, Any],
-    shm_names: dict[str, str],
+    table: StepTable,
+    names: dict[str, str],
     num_envs: int,
+    spin_s: float,
 ) -> None:
-    """Worker loop: own the envs ``indices``, answer reset/step/render/close commands."""
-    envs = [ExploreEnv(**env_kwargs) for _ in indices]
-    arrays, blocks = _shared_arrays(envs[0].observation_space, num_envs, shm_names)
+    """Worker loop: step the envs ``indices`` when the counter moves, answer pipe commands."""
+    arrays, blocks = table.allocate(num_envs, names)
+    control_block = SharedMemory(name=names["control"])
+    control = _control_words(control_block.buf, (len(control_block.buf) // 8 - 1) // 3)
+    mine = control[1 + 3 * worker : 4 + 3 * worker]
+    group = EnvGroup(indices, env_kwargs, table, arrays)
+    done = int(control[_SEQ])
     try:
         while True:
+            idle_since = time.perf_counter()
+            while control[_SEQ] == done and time.perf_counter() - idle_since < spin_s:
+                pass
+            if control[_SEQ] != done:
+                changed, finals = group.step()
+                if changed or finals:
+                    conn.send((changed, finals))
+                    mine[_REPLY] = 1
+                done = int(control[_SEQ])
+                mine[_ACK] = done
+                continue
+            mine[_ASLEEP] = 1
+            while control[_SEQ] == done and not conn.poll(_WAKE_POLL_S):
+                pass
+            mine[_ASLEEP] = 0
+            if control[_SEQ] != done:
+                continue
             cmd, payload = conn.recv()
+            if cmd == "wake":
+                continue
             if cmd == "reset":
-                seeds, options = payload
-                infos = []
-                for k, (i, env) in enumerate(zip(indices, envs, strict=True)):
-                    obs, info = env.reset(seed=seeds[k], options=options)
-                    _write(arrays, i, obs)
-                    infos.append(info)
-                conn.send(infos)
-            elif cmd == "step":
-                results = []
-                for k, (i, env) in enumerate(zip(indices, envs, strict=True)):
-                    obs, reward, terminated, truncated, info = env.step(payload[k])
-                    final = None
-                    if terminated or truncated:
-                        final = (obs, info)
-                        obs, info = env.reset()
-                    _write(arrays, i, obs)
-                    results.append((reward, terminated, truncated, info, final))
-                conn.send(results)
+                conn.send(group.reset(*payload))
             elif cmd == "render":
-                conn.send([env.render() for env in envs])
+                conn.send([env.render() for env in group.envs])
             elif cmd == "call":
                 name, args = payload
-                conn.send([getattr(env, name)(*args) for env in envs])
+                conn.send([getattr(env, name)(*args) for env in group.envs])
             elif cmd == "close":
                 conn.send(None)
                 return
     except (KeyboardInterrupt, EOFError):
         return
     finally:
-        for block in blocks.values():
+        group.close()
+        del arrays, control, mine
+        for block in (*blocks, control_block):
             block.close()
 
 
+@contextmanager
+def _single_threaded_children() -> Iterator[None]:
+    """Make processes started inside this block use one BLAS/OpenMP thread each."""
+    saved = {var: os.environ.get(var) for var in _THREAD_VARS}
+    os.environ.update(dict.fromkeys(_THREAD_VARS, "1"))
+    try:
+        yield
+    finally:
+        for var, value in saved.items():
+            if value is None:
+                os.environ.pop(var, None)
+            else:
+                os.environ[var] = value
+
+
 class BatchedVectorEnv(VectorEnv):
-    """``num_envs`` exploration envs stepped by ``num_workers`` processes (0: in-process).
+    """``num_envs`` exploration envs, stepped by this process and ``num_workers`` worker processes.
 
     Args:
         num_envs: number of sub-envs.
         env_kwargs: keyword arguments of :class:`ExploreEnv`, shared by all sub-envs.
-        num_workers: worker processes (default 2, one per core); 0 steps all envs in this process.
+        num_workers: worker processes besides this one (default 1: this process steps half the
+            envs and one worker the other half, i.e. both cores of a 2-core machine); 0 steps all
+            envs in this process.
+        spin_s: how long an idle worker keeps polling for the next step before it sleeps.
     """
 
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": ["rgb_array"]}
 
-    def __init__(self, num_envs: int, env_kwargs: dict[str, Any] | None = None, num_workers: int = 2):
+    def __init__(
+        self,
+        num_envs: int,
+        env_kwargs: dict[str, Any] | None = None,
+        num_workers: int = 1,
+        spin_s: float = 0.002,
+    ):
         if num_envs < 1:
             raise ValueError(f"num_envs must be >= 1, got {num_envs}")
         if num_workers < 0:
@@ -146,44 +334,79 @@ class BatchedVectorEnv(VectorEnv):
         self.env_kwargs = dict(env_kwargs or {})
         self.num_envs = num_envs
         probe = ExploreEnv(**self.env_kwargs)
-        self.single_observation_space = probe.observation_space
+        self.single_observation_space: spaces.Dict = probe.observation_space
         self.single_action_space = probe.action_space
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.render_mode = self.env_kwargs.get("render_mode")
-        self._closed = False
-        self._groups = _split(num_envs, num_workers) if num_workers > 0 else []
-        if num_workers == 0:
-            self._local_envs = [probe, *(ExploreEnv(**self.env_kwargs) for _ in range(num_envs - 1))]
-            self._arrays = {
-                k: np.zeros((num_envs, *s.shape), s.dtype)
-                for k, s in self.single_observation_space.spaces.items()
-            }
-            self._blocks: dict[str, SharedMemory] = {}
-            self._conns: list[Connection] = []
-            self._procs: list[mp.Process] = []
-            return
+        self._table = StepTable.probe(probe)
         probe.close()
-        self._local_envs = []
-        self._arrays, self._blocks = _shared_arrays(self.single_observation_space, num_envs, None)
-        names = {k: b.name for k, b in self._blocks.items()}
+        self._closed = False
+        self._extras: list[dict[str, Any]] = [{} for _ in range(num_envs)]
+        groups = _split(num_envs, num_workers + 1)
+        self._arrays, self._blocks = self._table.allocate(num_envs, shared=len(groups) > 1)
+        self._local = EnvGroup(groups[0], self.env_kwargs, self._table, self._arrays)
+        self._worker_groups = groups[1:]
+        self._conns: list[Connection] = []
+        self._procs: list[mp.Process] = []
+        self._seq = 0
+        if not self._worker_groups:
+            self._control = np.zeros(1, np.int64)
+            return
+        control_block = SharedMemory(create=True, size=8 * (1 + 3 * len(self._worker_groups)))
+        self._blocks.append(control_block)
+        self._control = _control_words(control_block.buf, len(self._worker_groups))
+        self._control[:] = 0
+        names = dict(zip(self._table.fields, (b.name for b in self._blocks), strict=False))
+        names["control"] = control_block.name
         ctx = mp.get_context("spawn")
-        self._conns, self._procs = [], []
-        for group in self._groups:
-            parent, child = ctx.Pipe()
-            proc = ctx.Process(
-                target=_worker,
-                args=(child, group, self.env_kwargs, names, num_envs),
-                daemon=True,
-            )
-            proc.start()
-            child.close()
-            self._conns.append(parent)
-            self._procs.append(proc)
+        with _single_threaded_children():
+            for w, group in enumerate(self._worker_groups):
+                parent, child = ctx.Pipe()
+                proc = ctx.Process(
+                    target=_worker,
+                    args=(child, w, group, self.env_kwargs, self._table, names, num_envs, spin_s),
+                    daemon=True,
+                )
+                proc.start()
+                child.close()
+                self._conns.append(parent)
+                self._procs.append(proc)
 
+    # ------------------------------------------------------------------ results
     def _observations(self) -> dict[str, np.ndarray]:
-        return {k: v.copy() for k, v in self._arrays.items()}
+        return {key: self._arrays[f"obs/{key}"].copy() for key in self._table.obs_keys}
 
+    def _infos(self) -> dict[str, Any]:
+        present = self._arrays["info_present"]
+        infos: dict[str, Any] = {}
+        for slot, key in enumerate(self._table.info_keys):
+            mask = present[:, slot].copy()
+            if mask.any():
+                infos[key], infos[f"_{key}"] = self._arrays[f"info/{key}"].copy(), mask
+        if any(self._extras):
+            infos.update(_stack_infos(self._extras))
+        return infos
+
+    def _apply(self, changed: list[tuple[int, dict]]) -> None:
+        for i, extra in changed:
+            self._extras[i] = extra
+
+    def _worker_words(self, w: int) -> np.ndarray:
+        return self._control[1 + 3 * w : 4 + 3 * w]
+
+    def _wait_for(self, w: int) -> None:
+        """Spin until worker ``w`` has finished step ``self._seq``; fail if it died."""
+        words, checked = self._worker_words(w), time.perf_counter()
+        while words[_ACK] != self._seq:
+            if time.perf_counter() - checked > 0.5:
+                if not self._procs[w].is_alive():
+                    raise RuntimeError(
+                        f"vector env worker {w} died (exit code {self._procs[w].exitcode})"
+                    )
+                checked = time.perf_counter()
+
+    # ------------------------------------------------------------------ gym API
     def reset(
         self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
@@ -194,74 +417,61 @@ class BatchedVectorEnv(VectorEnv):
             if len(seed) != self.num_envs:
                 raise ValueError(f"expected {self.num_envs} seeds, got {len(seed)}")
             seeds = list(seed)
-        reset_infos: list[dict[str, Any]] = [{}] * self.num_envs
-        if self._local_envs:
-            for i, env in enumerate(self._local_envs):
-                obs, reset_infos[i] = env.reset(seed=seeds[i], options=options)
-                _write(self._arrays, i, obs)
-        else:
-            for conn, group in zip(self._conns, self._groups, strict=True):
-                conn.send(("reset", ([seeds[i] for i in group], options)))
-            for conn, group in zip(self._conns, self._groups, strict=True):
-                for i, info in zip(group, conn.recv(), strict=True):
-                    reset_infos[i] = info
-        return self._observations(), _stack_infos(reset_infos)
+        for conn, group in zip(self._conns, self._worker_groups, strict=True):
+            conn.send(("reset", ([seeds[i] for i in group], options)))
+        self._apply(self._local.reset([seeds[i] for i in self._local.indices], options))
+        for conn in self._conns:
+            self._apply(conn.recv())
+        return self._observations(), self._infos()
 
     def step(
         self, actions: np.ndarray
     ) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """Step every sub-env with its row of ``actions``; autoreset finished ones (same step)."""
-        actions = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
-        rewards = np.zeros(self.num_envs, np.float64)
-        terminations = np.zeros(self.num_envs, np.bool_)
-        truncations = np.zeros(self.num_envs, np.bool_)
-        step_infos: list[dict[str, Any]] = [{}] * self.num_envs
+        self._arrays["action"][:] = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
+        self._seq += 1
+        self._control[_SEQ] = self._seq
+        for w, conn in enumerate(self._conns):
+            if self._worker_words(w)[_ASLEEP]:
+                conn.send(("wake", None))
+        replies = [self._local.step()]
+        for w, conn in enumerate(self._conns):
+            self._wait_for(w)
+            words = self._worker_words(w)
+            if words[_REPLY]:
+                words[_REPLY] = 0
+                replies.append(conn.recv())
         finals: dict[str, Any] = {}
-
-        def collect(i: int, result: tuple) -> None:
-            nonlocal finals
-            reward, terminated, truncated, info, final = result
-            rewards[i], terminations[i], truncations[i] = reward, terminated, truncated
-            step_infos[i] = info
-            if final is not None:
-                finals = self._add_info(finals, {"final_obs": final[0], "final_info": final[1]}, i)
-
-        if self._local_envs:
-            for i, env in enumerate(self._local_envs):
-                obs, reward, terminated, truncated, info = env.step(actions[i])
-                final = None
-                if terminated or truncated:
-                    final = (obs, info)
-                    obs, info = env.reset()
-                _write(self._arrays, i, obs)
-                collect(i, (reward, terminated, truncated, info, final))
-        else:
-            for conn, group in zip(self._conns, self._groups, strict=True):
-                conn.send(("step", actions[group.start : group.stop]))
-            for conn, group in zip(self._conns, self._groups, strict=True):
-                for i, result in zip(group, conn.recv(), strict=True):
-                    collect(i, result)
-        infos = _stack_infos(step_infos)
+        for changed, ended in replies:
+            for i, obs, info in ended:
+                finals = self._add_info(finals, {"final_obs": obs, "final_info": info}, i)
+            self._apply(changed)
+        infos = self._infos()
         infos.update(finals)
-        return self._observations(), rewards, terminations, truncations, infos
+        a = self._arrays
+        return (
+            self._observations(),
+            a["reward"].copy(),
+            a["terminated"].copy(),
+            a["truncated"].copy(),
+            infos,
+        )
 
     def call(self, name: str, *args: Any) -> tuple[Any, ...]:
         """Call method ``name`` on every sub-env and return the results in env order."""
-        if self._local_envs:
-            return tuple(getattr(env, name)(*args) for env in self._local_envs)
         for conn in self._conns:
             conn.send(("call", (name, args)))
-        return tuple(r for conn in self._conns for r in conn.recv())
+        local = [getattr(env, name)(*args) for env in self._local.envs]
+        return (*local, *(r for conn in self._conns for r in conn.recv()))
 
     def render(self) -> tuple[np.ndarray, ...] | None:
         """Each sub-env's ``render()`` frame."""
         if self.render_mode != "rgb_array":
             return None
-        if self._local_envs:
-            return tuple(env.render() for env in self._local_envs)
         for conn in self._conns:
             conn.send(("render", None))
-        return tuple(f for conn in self._conns for f in conn.recv())
+        local = [env.render() for env in self._local.envs]
+        return (*local, *(f for conn in self._conns for f in conn.recv()))
 
     def close_extras(self, **kwargs: Any) -> None:
         """Stop the workers and free the shared memory."""
@@ -275,8 +485,8 @@ class BatchedVectorEnv(VectorEnv):
             proc.join(timeout=5)
             if proc.is_alive():
                 proc.terminate()
-        for block in self._blocks.values():
+        self._arrays, self._control = {}, np.zeros(1, np.int64)
+        for block in self._blocks:
             block.close()
             block.unlink()
-        for env in self._local_envs:
-            env.close()
+        self._local.close()

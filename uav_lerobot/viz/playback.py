@@ -14,7 +14,6 @@ rebuilt grid agrees with the env's on all but a few cells (99.7 % or more in the
 from __future__ import annotations
 
 import tempfile
-
 from pathlib import Path
 
 import numpy as np
