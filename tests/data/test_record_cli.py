@@ -9,9 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from uav_lerobot.cli_args import underscore_flags
 from uav_lerobot.data.features import decode_frame
 from uav_lerobot.data.provenance import PROVENANCE_FILE, episode_provenance, read_sidecar
-from uav_lerobot.data.record_cli import load_recipe, main, make_pilot, normalise_args
+from uav_lerobot.data.record_cli import load_recipe, main, make_pilot
 from uav_lerobot.data.recorder import RecorderError, default_root
 
 UAV_RECORD = str(Path(sys.executable).parent / "uav-record")
@@ -66,7 +67,7 @@ def test_help_explains_every_option(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_dashed_options_are_accepted() -> None:
-    assert normalise_args(["--repo-id=a/b", "--time-limit-s=3", "x-y", "--seed=-1"]) == [
+    assert underscore_flags(["--repo-id=a/b", "--time-limit-s=3", "x-y", "--seed=-1"]) == [
         "--repo_id=a/b",
         "--time_limit_s=3",
         "x-y",

@@ -15,8 +15,8 @@ import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from uav_lerobot.cli_args import underscore_flags
 from uav_lerobot.data.augment import AugmentError, AugmentSummary, augment_dataset
-from uav_lerobot.data.record_cli import normalise_args
 
 logger = logging.getLogger(__name__)
 
@@ -94,7 +94,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     logging.getLogger("lerobot").setLevel(logging.WARNING)
-    args = normalise_args(sys.argv[1:] if argv is None else argv)
+    args = underscore_flags(sys.argv[1:] if argv is None else argv)
     cfg = draccus.parse(config_class=AugmentConfig, args=args, prog="uav-augment")
     try:
         run(cfg)

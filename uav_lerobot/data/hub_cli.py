@@ -18,6 +18,8 @@ from pathlib import Path
 
 import draccus
 
+from uav_lerobot.cli_args import underscore_flags
+
 
 @dataclass
 class PushConfig:
@@ -52,14 +54,6 @@ class ServeConfig:
 COMMANDS: dict[str, type] = {"push": PushConfig, "pull": PullConfig, "serve": ServeConfig}
 
 
-def _draccus_flag(arg: str) -> str:
-    """``--repo-id=x-y`` -> ``--repo_id=x-y``: accept dashed spellings of draccus fields."""
-    if not arg.startswith("--"):
-        return arg
-    key, sep, value = arg.partition("=")
-    return "--" + key[2:].replace("-", "_") + sep + value
-
-
 def _transfer(cfg: PushConfig | PullConfig) -> None:
     from uav_lerobot.data.hub import pull_dataset, push_dataset
 
@@ -87,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
     if args[0] not in COMMANDS:
         print(f"error: unknown command {args[0]!r}: use push, pull or serve", file=sys.stderr)
         return 1
-    cfg = draccus.parse(config_class=COMMANDS[args[0]], args=[_draccus_flag(a) for a in args[1:]])
+    cfg = draccus.parse(config_class=COMMANDS[args[0]], args=underscore_flags(args[1:]))
     if isinstance(cfg, ServeConfig):
         from uav_lerobot.testing.hub import serve
 

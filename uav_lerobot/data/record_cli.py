@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from uav_lerobot.cli_args import underscore_flags
 from uav_lerobot.data.recorder import (
     DEFAULT_TASK,
     DatasetRecorder,
@@ -323,24 +324,13 @@ def run(cfg: RecordConfig) -> list[EpisodeOutcome]:
     return outcomes
 
 
-def normalise_args(argv: Sequence[str]) -> list[str]:
-    """Accept ``--repo-id`` for draccus's ``--repo_id`` (dashes in option names only)."""
-    out = []
-    for arg in argv:
-        if arg.startswith("--") and len(arg) > 2:
-            name, eq, value = arg[2:].partition("=")
-            arg = "--" + name.replace("-", "_") + eq + value
-        out.append(arg)
-    return out
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``uav-record``; returns the exit status (130 after Ctrl-C)."""
     import draccus
 
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     logging.getLogger("lerobot").setLevel(logging.WARNING)  # codec probing chatter
-    args = normalise_args(sys.argv[1:] if argv is None else argv)
+    args = underscore_flags(sys.argv[1:] if argv is None else argv)
     cfg = draccus.parse(config_class=RecordConfig, args=args, prog="uav-record")
     try:
         run(cfg)

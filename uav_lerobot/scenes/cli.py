@@ -18,6 +18,7 @@ from typing import Any
 
 import draccus
 
+from uav_lerobot.cli_args import underscore_flags
 from uav_lerobot.scenes.catalog import list_scenes, load_scene
 from uav_lerobot.scenes.render import floor_plan_image, write_png
 
@@ -80,17 +81,6 @@ COMMANDS: dict[str, tuple[type, Callable[[Any], int]]] = {
 }
 
 
-def _normalise(args: Sequence[str]) -> list[str]:
-    """Accept ``--px-per-m`` for draccus's ``--px_per_m``."""
-    out = []
-    for a in args:
-        if a.startswith("--") and a != "--":
-            name, sep, value = a[2:].partition("=")
-            a = "--" + name.replace("-", "_") + sep + value
-        out.append(a)
-    return out
-
-
 def _usage() -> str:
     return (
         f"usage: {PROG} {{{','.join(COMMANDS)}}} [flags]\n\n"
@@ -114,7 +104,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{PROG}: unknown command '{command}'\n\n{_usage()}", file=sys.stderr)
         return 2
     config_class, run = COMMANDS[command]
-    cfg = draccus.parse(config_class=config_class, args=_normalise(rest), prog=f"{PROG} {command}")
+    cfg = draccus.parse(config_class=config_class, args=underscore_flags(rest), prog=f"{PROG} {command}")
     try:
         return run(cfg)
     except ValueError as exc:  # unknown scene names and invalid floor-plan files
