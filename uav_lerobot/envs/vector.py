@@ -226,7 +226,7 @@ class EnvGroup:
 # owns words 1 + 3w .. 3 + 3w: the last sequence it finished, whether a pickled reply waits on its
 # pipe, and whether it is asleep on the pipe.
 _SEQ, _ACK, _REPLY, _ASLEEP = 0, 0, 1, 2
-_WAKE_POLL_S = 0.001  # a sleeping worker also looks at the counter this often
+_WAKE_POLL_S = 0.05  # a sleeping worker also looks at the counter this often (a safety net)
 
 
 def _control_words(buf: Any, num_workers: int) -> np.ndarray:

@@ -180,3 +180,93 @@ def visitation_figure(
     scale = _fitting_scale(title, body.shape[1], 0.7)
     _text(header, title, (body.shape[1] // 2, 20), scale, anchor="centre", thickness=2)
     return np.vstack([header, body])
+
+
+def _nice_ticks(lo: float, hi: float, count: int = 5) -> np.ndarray:
+    if not np.isfinite(lo) or not np.isfinite(hi) or hi <= lo:
+        lo, hi = (lo - 1.0, lo + 1.0) if np.isfinite(lo) else (0.0, 1.0)
+    raw = (hi - lo) / count
+    step = 10 ** np.floor(np.log10(raw))
+    step *= min((m for m in (1, 2, 5, 10) if m * step >= raw), default=10)
+    return np.arange(np.ceil(lo / step) * step, hi + step * 1e-9, step)
+
+
+def _tick_label(v: float) -> str:
+    if v != 0 and (abs(v) >= 1e4 or abs(v) < 1e-2):
+        return f"{v:.0e}" if abs(v) < 1e-2 else f"{v / 1e3:g}k"
+    return f"{v:g}"
+
+
+def line_chart(
+    series: Mapping[str, tuple[Sequence[float], Sequence[float]]],
+    title: str,
+    xlabel: str,
+    ylabel: str,
+    size: tuple[int, int] = (480, 300),
+) -> np.ndarray:
+    """One panel of lines, ``series[name] = (x, y)`` (NaN y values leave gaps); a legend when
+    there is more than one series. An RGB uint8 image."""
+    width, height = size
+    img = np.full((height, width, 3), _WHITE, np.uint8)
+    left, right, top, bottom = 62, 14, 34, 44
+    x0, x1, y0, y1 = left, width - right, top, height - bottom
+    xs = [np.asarray(x, float) for x, _ in series.values()]
+    ys = [np.asarray(y, float) for _, y in series.values()]
+    all_x = np.concatenate(xs) if xs else np.zeros(0)
+    all_y = np.concatenate(ys) if ys else np.zeros(0)
+    all_y = all_y[np.isfinite(all_y)]
+    xlo, xhi = (float(all_x.min()), float(all_x.max())) if all_x.size else (0.0, 1.0)
+    ylo, yhi = (float(all_y.min()), float(all_y.max())) if all_y.size else (0.0, 1.0)
+    if yhi - ylo < 1e-12:
+        ylo, yhi = ylo - 0.5 * max(abs(ylo), 1.0), yhi + 0.5 * max(abs(yhi), 1.0)
+    if xhi - xlo < 1e-12:
+        xlo, xhi = xlo - 1.0, xhi + 1.0
+
+    def px(x: np.ndarray) -> np.ndarray:
+        return x0 + (x - xlo) / (xhi - xlo) * (x1 - x0)
+
+    def py(y: np.ndarray) -> np.ndarray:
+        return y1 - (y - ylo) / (yhi - ylo) * (y1 - y0)
+
+    for t in _nice_ticks(ylo, yhi):
+        y = int(round(py(np.float64(t))))
+        cv2.line(img, (x0, y), (x1, y), _GRID, 1)
+        _text(img, _tick_label(float(t)), (x0 - 6, y), 0.38, anchor="right")
+    for t in _nice_ticks(xlo, xhi):
+        x = int(round(px(np.float64(t))))
+        cv2.line(img, (x, y1), (x, y1 + 4), _BLACK, 1)
+        _text(img, _tick_label(float(t)), (x, y1 + 13), 0.38, anchor="centre")
+    cv2.rectangle(img, (x0, y0), (x1, y1), _BLACK, 1)
+    for k, (x, y) in enumerate(zip(xs, ys, strict=True)):
+        color = PALETTE[k % len(PALETTE)]
+        ok = np.isfinite(y)
+        for run in np.split(np.arange(len(y)), np.flatnonzero(np.diff(ok.astype(int))) + 1):
+            run = run[ok[run]]
+            if len(run) == 1:
+                cv2.circle(img, (int(px(x[run[0]])), int(py(y[run[0]]))), 2, color, -1)
+            elif len(run) > 1:
+                pts = np.stack([px(x[run]), py(y[run])], axis=1).round().astype(np.int32)
+                cv2.polylines(img, [pts], False, color, 2, cv2.LINE_AA)
+    _text(img, title, (width // 2, 14), 0.5, anchor="centre")
+    _text(img, xlabel, ((x0 + x1) // 2, height - 10), 0.42, anchor="centre")
+    _vertical_text(img, ylabel, (13, (y0 + y1) // 2), 0.42)
+    if len(series) > 1:
+        for k, name in enumerate(series):
+            color = PALETTE[k % len(PALETTE)]
+            yy = y0 + 12 + 16 * k
+            cv2.line(img, (x0 + 8, yy), (x0 + 26, yy), color, 2)
+            _text(img, name, (x0 + 30, yy), 0.38)
+    return img
+
+
+def panel_grid(panels: Sequence[np.ndarray], columns: int = 3) -> np.ndarray:
+    """Equal-sized RGB panels tiled row by row (blank tiles fill the last row)."""
+    if not panels:
+        raise ValueError("no panels to tile")
+    h, w = panels[0].shape[:2]
+    rows = -(-len(panels) // columns)
+    out = np.full((rows * h, columns * w, 3), _WHITE, np.uint8)
+    for i, panel in enumerate(panels):
+        r, c = divmod(i, columns)
+        out[r * h : (r + 1) * h, c * w : (c + 1) * w] = panel
+    return out

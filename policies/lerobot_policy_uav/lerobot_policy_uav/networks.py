@@ -10,9 +10,11 @@ twin critics).
 - :class:`UAVActor`: encoder + MLP (256-128, ReLU) + tanh-squashed Gaussian head, actions
   rescaled to the action box (forward [0, 1], yaw rate [-1, 1]).
 
+- :class:`UAVCritic`: ``uav_sac``'s twin critics: one encoder of the same design, then per
+  critic an MLP (256-128) on ``[features, action]`` and a linear Q head (LayerNorm after each
+  hidden layer optionally, as RLPD does for demo mixing).
+
 Inputs are the canonical tensors of :func:`lerobot_policy_uav.observations.encode_observation`.
-A critic is ``UAVEncoder(spec)`` + ``mlp(encoder.output_dim + action_dim, spec.hidden_dims)``
-+ ``nn.Linear(spec.hidden_dims[-1], 1)``.
 """
 
 from __future__ import annotations
@@ -108,11 +110,16 @@ class ConvNeXtEncoder(nn.Module):
         return self.head(self.stages(self.stem_norm(x)).mean(dim=(1, 2)))
 
 
-def mlp(in_dim: int, hidden_dims: Sequence[int]) -> nn.Sequential:
-    """``Linear -> ReLU`` for each width of ``hidden_dims`` (the actor's and critics' trunk)."""
+def mlp(in_dim: int, hidden_dims: Sequence[int], layer_norm: bool = False) -> nn.Sequential:
+    """``Linear -> [LayerNorm] -> ReLU`` for each width of ``hidden_dims`` (actor and critic
+    trunks)."""
     layers: list[nn.Module] = []
     for width in hidden_dims:
-        layers += [nn.Linear(in_dim, width), nn.ReLU()]
+        layers += [
+            nn.Linear(in_dim, width),
+            *([nn.LayerNorm(width)] if layer_norm else []),
+            nn.ReLU(),
+        ]
         in_dim = width
     return nn.Sequential(*layers)
 
@@ -212,3 +219,42 @@ class UAVActor(nn.Module):
         log_dtanh = 2.0 * (math.log(2.0) - u - F.softplus(-2.0 * u))
         log_prob = (gaussian - log_dtanh - self.action_half_range.log()).sum(dim=-1)
         return self.squash(u), log_prob
+
+
+class UAVCritic(nn.Module):
+    """Twin (``num_critics``) Q functions over one shared encoder: ``Q_i(s, a)`` for each ``i``.
+
+    The encoder is split from the heads so that a SAC update can encode a batch once and reuse
+    the features (:meth:`q_values` on :meth:`encode`'s output)."""
+
+    def __init__(
+        self,
+        spec: UAVNetworkSpec,
+        action_dim: int = 2,
+        num_critics: int = 2,
+        layer_norm: bool = False,
+    ) -> None:
+        super().__init__()
+        if num_critics < 1:
+            raise ValueError(f"num_critics must be >= 1, got {num_critics}")
+        self.encoder = UAVEncoder(spec)
+        in_dim = self.encoder.output_dim + action_dim
+        self.heads = nn.ModuleList(
+            nn.Sequential(
+                mlp(in_dim, spec.hidden_dims, layer_norm), nn.Linear(spec.hidden_dims[-1], 1)
+            )
+            for _ in range(num_critics)
+        )
+
+    def encode(self, inputs: Mapping[str, Tensor]) -> Tensor:
+        """``{dataset key: canonical tensor}`` -> ``(B, encoder.output_dim)`` features."""
+        return self.encoder(inputs)
+
+    def q_values(self, features: Tensor, action: Tensor) -> Tensor:
+        """``(num_critics, B)`` Q values of ``action`` ``(B, action_dim)`` given the features."""
+        x = torch.cat([features, action], dim=1)
+        return torch.stack([head(x).squeeze(-1) for head in self.heads])
+
+    def forward(self, inputs: Mapping[str, Tensor], action: Tensor) -> Tensor:
+        """``(num_critics, B)`` Q values of ``action`` in the observations ``inputs``."""
+        return self.q_values(self.encode(inputs), action)

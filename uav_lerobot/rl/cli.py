@@ -1,0 +1,88 @@
+"""``uav-finetune``: SAC fine-tuning of a ``uav_bc`` checkpoint (or SAC from scratch).
+
+``uav-finetune --policy.path=DIR`` or ``--from_scratch=true``; ``--resume=true --output_dir=D``
+continues run ``D`` from its last checkpoint with the configuration it saved (flags given
+again on the command line override it, e.g. a larger ``--steps``).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import draccus
+
+from uav_lerobot.cli_args import underscore_flags
+from uav_lerobot.rl.config import FinetuneConfig
+
+PROG = "uav-finetune"
+PRETRAINED, TRAIN_CONFIG = "pretrained_model", "train_config.json"  # rl.checkpoint's layout
+
+
+def _last_checkpoint(output_dir: Path) -> Path:
+    link = output_dir / "checkpoints" / "last"
+    if not link.exists():
+        raise FileNotFoundError(f"{link} does not exist: no checkpoint to resume from")
+    return link.resolve()
+
+
+def parse_config(argv: Sequence[str]) -> FinetuneConfig:
+    """The run's configuration: the flags, on top of the saved one when resuming."""
+    args = underscore_flags(argv)
+    resume = any(a in ("--resume=true", "--resume=True", "--resume") for a in args)
+    if resume and "--help" not in args and "-h" not in args:
+        out_flags = [a for a in args if a.startswith("--output_dir=")]
+        if not out_flags:
+            raise ValueError("--resume=true needs --output_dir=DIR (the run to continue)")
+        saved = _last_checkpoint(Path(out_flags[-1].split("=", 1)[1])) / PRETRAINED / TRAIN_CONFIG
+        return draccus.parse(FinetuneConfig, config_path=saved, args=args, prog=PROG)
+    return draccus.parse(FinetuneConfig, args=args, prog=PROG)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``uav-finetune``; returns the exit status."""
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    logging.getLogger("lerobot").setLevel(logging.WARNING)
+    try:
+        cfg = parse_config(sys.argv[1:] if argv is None else argv)
+    except (ValueError, FileNotFoundError, draccus.utils.ParsingError) as err:
+        cause = err.__cause__ if isinstance(err, draccus.utils.ParsingError) else None
+        print(f"{PROG}: error: {cause or err}", file=sys.stderr)
+        return 2
+    # Idle OpenMP threads must sleep, not spin: they would steal the vector env worker's core
+    # (and, on a busy machine, a spinning pool makes each update ~10x slower). Set before torch
+    # loads; torch and LeRobot load only for a real run.
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+    from uav_lerobot.rl.finetune import finetune
+    from uav_lerobot.rl.sac import NonFiniteLossError
+
+    try:
+        result = finetune(cfg)
+    except NonFiniteLossError as err:
+        try:
+            kept = f"the last good checkpoint is {_last_checkpoint(cfg.output_path)}"
+        except FileNotFoundError:
+            kept = "no checkpoint had been written yet"
+        print(f"{PROG}: error: {err}; {kept}", file=sys.stderr)
+        return 3
+    except (ValueError, FileNotFoundError, FileExistsError) as err:
+        print(f"{PROG}: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(
+            f"{PROG}: interrupted; resume with --resume=true --output_dir={cfg.output_dir}",
+            file=sys.stderr,
+        )
+        return 130
+    print(
+        f"{PROG}: {result.env_steps} env steps, {result.updates} updates; policy in "
+        f"{result.last_checkpoint / PRETRAINED}; curves in {result.output_dir / 'curves.csv'}"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,184 @@
+"""``uav-finetune``'s configuration (draccus dataclasses: each field is a ``--section.field`` flag).
+
+Two modes, with the thesis's defaults (section 5.3):
+
+- fine-tuning a BC checkpoint (``--policy.path=DIR``): lr 1e-5, entropy coefficient from 0.01,
+  replay buffer prefilled with 10k transitions of the BC policy;
+- from scratch (``--from_scratch=true --observations=O4``): lr 3e-4, entropy coefficient from
+  0.2, prefilled with uniformly random actions.
+
+``--lr`` and ``--temperature_init`` override the mode's defaults. Batch 256, gamma 0.99, tau
+0.005, buffer 500k transitions, target entropy -2 (minus the action dimension).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from uav_lerobot.envs.observations import OBSERVATION_SETS
+
+FINETUNE_LR, FINETUNE_TEMPERATURE = 1e-5, 0.01
+SCRATCH_LR, SCRATCH_TEMPERATURE = 3e-4, 0.2
+
+
+@dataclass
+class PolicySection:
+    """The policy to start from."""
+
+    # A uav_bc (or uav_sac) pretrained_model/ folder; required unless --from_scratch=true.
+    path: str | None = None
+    # Torch device of the networks.
+    device: str = "cpu"
+
+
+@dataclass
+class EnvSection:
+    """The training envs (random training spawns)."""
+
+    # Comma-separated scenes; each reset picks one at random.
+    scene: str = "train_1,train_2,train_3"
+    # ideal | quadrotor
+    controller: str = "ideal"
+    # Episode time limit (s of sim time).
+    time_limit_s: float = 1500.0
+    # Parallel envs of the batched vector env.
+    num_envs: int = 8
+    # Worker processes besides this one (1 uses both cores of a 2-core machine).
+    num_workers: int = 1
+    # How long an idle worker polls for the next step before sleeping (short: the updates
+    # need the core).
+    spin_s: float = 0.0005
+
+
+@dataclass
+class OfflineSection:
+    """Demo mixing (RLPD): half of each batch from an expert LeRobot dataset."""
+
+    # Expert dataset id (e.g. local/thesis_expert); unset: no demo mixing.
+    repo_id: str | None = None
+    # Its directory (default $HF_LEROBOT_HOME/<repo_id>).
+    root: str | None = None
+    # Fraction of each batch drawn from the demos.
+    ratio: float = 0.5
+    # LayerNorm in the critics' hidden layers (RLPD's recipe; only for a new critic).
+    critic_layer_norm: bool = True
+
+
+@dataclass
+class EvalSection:
+    """Periodic evaluation of the deterministic policy on a held-out scene."""
+
+    # Held-out scene (not a training scene, not a test scene by default).
+    scene: str = "gen:101"
+    # Its evaluation starts used (0..n-1).
+    starts: int = 4
+    # Evaluate every this many env steps (0: never).
+    freq: int = 50_000
+    # Time limit of evaluation episodes (s).
+    time_limit_s: float = 1500.0
+
+
+@dataclass
+class FinetuneConfig:
+    """uav-finetune: SAC fine-tuning of a uav_bc checkpoint, or SAC from scratch.
+
+    Writes uav_sac checkpoints (LeRobot pretrained_model/ format) to
+    OUTPUT_DIR/checkpoints/{STEP,last}, learning curves to OUTPUT_DIR/curves.csv and
+    curves.png, evaluations to OUTPUT_DIR/evaluations.csv. Dashes work too (--from-scratch).
+    Example: uav-finetune --policy.path=outputs/train/uav_bc_O4/checkpoints/last/pretrained_model
+    --steps=200000 --output_dir=outputs/finetune/bc_sac
+    """
+
+    policy: PolicySection = field(default_factory=PolicySection)
+    env: EnvSection = field(default_factory=EnvSection)
+    offline: OfflineSection = field(default_factory=OfflineSection)
+    eval: EvalSection = field(default_factory=EvalSection)
+    # Train a new uav_sac policy instead of loading --policy.path.
+    from_scratch: bool = False
+    # Observation set of a new policy (from scratch); a checkpoint brings its own.
+    observations: str = "O4"
+    # Env steps to train for (all envs together), prefill included.
+    steps: int = 1_000_000
+    output_dir: str = "outputs/finetune"
+    # Continue the run in --output_dir from its last checkpoint.
+    resume: bool = False
+    # Learning rate of actor, critics and temperature (default: 1e-5 fine-tuning, 3e-4 scratch).
+    lr: float | None = None
+    # Initial entropy coefficient (default: 0.01 fine-tuning, 0.2 from scratch).
+    temperature_init: float | None = None
+    batch_size: int = 256
+    gamma: float = 0.99
+    tau: float = 0.005
+    # Replay buffer capacity in transitions.
+    buffer_size: int = 500_000
+    # Transitions collected before the first update, by the start policy (BC) or at random.
+    prefill: int = 10_000
+    # Gradient updates per env step (all envs together): 1/16 by default, see docs/sac.md.
+    updates_per_step: float = 0.0625
+    # Global gradient-norm clip of each optimiser step (0: none).
+    grad_clip_norm: float = 0.0
+    # Save a checkpoint every this many env steps (and at the end).
+    save_freq: int = 50_000
+    # Save the replay buffer with the last checkpoint (needed for an exact --resume).
+    save_buffer: bool = True
+    # Log a curves.csv row every this many env steps.
+    log_freq: int = 5_000
+    seed: int = 0
+    # Torch intra-op threads for the updates.
+    threads: int = 2
+    # Network size of a new policy (from scratch): uav_bc's defaults.
+    feature_dim: int = 128
+    hidden_dims: tuple[int, ...] = (256, 128)
+    encoder_dims: tuple[int, ...] = (16, 32, 64)
+    encoder_depths: tuple[int, ...] = (1, 1, 1)
+    progress: bool = True
+
+    def __post_init__(self) -> None:
+        if not self.from_scratch and not self.policy.path and not self.resume:
+            raise ValueError(
+                "uav-finetune needs --policy.path=DIR (a uav_bc checkpoint's pretrained_model/) "
+                "or --from_scratch=true"
+            )
+        if self.from_scratch and self.policy.path:
+            raise ValueError("give either --policy.path or --from_scratch=true, not both")
+        if self.observations not in OBSERVATION_SETS:
+            raise ValueError(
+                f"--observations={self.observations!r}: use one of {', '.join(OBSERVATION_SETS)}"
+            )
+        positive = {
+            "steps": self.steps,
+            "batch_size": self.batch_size,
+            "buffer_size": self.buffer_size,
+            "env.num_envs": self.env.num_envs,
+            "save_freq": self.save_freq,
+            "log_freq": self.log_freq,
+        }
+        for name, value in positive.items():
+            if value <= 0:
+                raise ValueError(f"--{name} must be > 0, got {value}")
+        if self.prefill < 0 or self.updates_per_step < 0:
+            raise ValueError("--prefill and --updates_per_step must be >= 0")
+        if not 0.0 < self.offline.ratio < 1.0:
+            raise ValueError(f"--offline.ratio must be in (0, 1), got {self.offline.ratio}")
+        if not 0.0 < self.tau <= 1.0 or not 0.0 <= self.gamma < 1.0:
+            raise ValueError("--tau must be in (0, 1] and --gamma in [0, 1)")
+
+    @property
+    def learning_rate(self) -> float:
+        """``--lr`` or the mode's default."""
+        if self.lr is not None:
+            return self.lr
+        return SCRATCH_LR if self.from_scratch else FINETUNE_LR
+
+    @property
+    def initial_temperature(self) -> float:
+        """``--temperature_init`` or the mode's default."""
+        if self.temperature_init is not None:
+            return self.temperature_init
+        return SCRATCH_TEMPERATURE if self.from_scratch else FINETUNE_TEMPERATURE
+
+    @property
+    def output_path(self) -> Path:
+        """``--output_dir`` as a path."""
+        return Path(self.output_dir)

@@ -1,0 +1,83 @@
+"""Periodic evaluation during training: the deterministic policy from fixed starts of a scene."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from uav_lerobot.envs.explore_env import ExploreEnv
+from uav_lerobot.rl.policy import PolicyBundle, act
+
+
+@dataclass(frozen=True)
+class EvaluationResult:
+    """Means over the episodes of one evaluation."""
+
+    episodes: int
+    coverage: float
+    success_rate: float
+    collision_rate: float
+    time_s: float
+    return_: float
+
+    def row(self, env_steps: int) -> dict[str, float]:
+        """A row of ``evaluations.csv``."""
+        return {
+            "env_steps": env_steps,
+            "episodes": self.episodes,
+            "coverage": self.coverage,
+            "success_rate": self.success_rate,
+            "collision_rate": self.collision_rate,
+            "time_s": self.time_s,
+            "return": self.return_,
+        }
+
+
+def evaluate(
+    bundle: PolicyBundle,
+    scene: str,
+    starts: int,
+    controller: str = "ideal",
+    time_limit_s: float = 1500.0,
+) -> EvaluationResult:
+    """Fly the deterministic policy from evaluation starts ``0..starts-1`` of ``scene``, all
+    episodes stepped together (one batched forward pass per step)."""
+    envs = [
+        ExploreEnv(
+            scene=scene,
+            observations=bundle.observations,
+            controller=controller,
+            spawn=i,
+            time_limit_s=time_limit_s,
+        )
+        for i in range(starts)
+    ]
+    observations = [env.reset(seed=i)[0] for i, env in enumerate(envs)]
+    returns = np.zeros(starts)
+    final: list[dict | None] = [None] * starts
+    running = list(range(starts))
+    while running:
+        batch = {key: np.stack([observations[i][key] for i in running]) for key in observations[0]}
+        actions = act(bundle, batch, stochastic=False)
+        still = []
+        for action, i in zip(actions, running, strict=True):
+            obs, reward, terminated, truncated, info = envs[i].step(action)
+            returns[i] += reward
+            observations[i] = obs
+            if terminated or truncated:
+                final[i] = info
+            else:
+                still.append(i)
+        running = still
+    for env in envs:
+        env.close()
+    infos = [f for f in final if f is not None]
+    return EvaluationResult(
+        episodes=starts,
+        coverage=float(np.mean([f["coverage"] for f in infos])),
+        success_rate=float(np.mean([f["is_success"] for f in infos])),
+        collision_rate=float(np.mean([f["collided"] for f in infos])),
+        time_s=float(np.mean([f["time_s"] for f in infos])),
+        return_=float(returns.mean()),
+    )

@@ -1,0 +1,330 @@
+"""The fine-tuning loop of ``uav-finetune``, top to bottom (CleanRL style).
+
+1. Build the policy: a ``uav_bc`` checkpoint's actor in a new ``uav_sac`` policy, or a new one.
+2. Start the batched vector env on the training scenes (random training spawns).
+3. Prefill the replay buffer (``--prefill`` transitions) with the start policy's samples, or
+   with uniform random actions from scratch.
+4. Loop: act (sample the tanh-Gaussian), step all envs, store the transitions, and run
+   ``--updates_per_step`` SAC updates per env step on batches from the buffer (half from the
+   demos with ``--offline.repo_id``). Log, evaluate and checkpoint on their schedules.
+
+A NaN/inf loss stops the run with :class:`~uav_lerobot.rl.sac.NonFiniteLossError` before it
+touches the weights; the last checkpoint on disk stays the last good one.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from uav_lerobot.envs.vector import BatchedVectorEnv
+from uav_lerobot.rl import checkpoint as ckpt
+from uav_lerobot.rl.buffer import ReplayBuffer
+from uav_lerobot.rl.config import FinetuneConfig
+from uav_lerobot.rl.curves import EVAL_COLUMNS, append_row, write_figure
+from uav_lerobot.rl.evaluate import evaluate
+from uav_lerobot.rl.offline import load_demonstrations
+from uav_lerobot.rl.policy import (
+    PolicyBundle,
+    act,
+    encode,
+    load_start_policy,
+    new_policy,
+    velocity_statistics,
+)
+from uav_lerobot.rl.sac import SACHyperparameters, SACUpdater
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class RunningStats:
+    """Episode outcomes and update scalars since the last log row."""
+
+    returns: list[float] = field(default_factory=list)
+    coverage: list[float] = field(default_factory=list)
+    success: list[bool] = field(default_factory=list)
+    collided: list[bool] = field(default_factory=list)
+    updates: dict[str, list[float]] = field(default_factory=dict)
+
+    def add_update(self, scalars: dict[str, float]) -> None:
+        """Remember one update's scalars."""
+        for key, value in scalars.items():
+            self.updates.setdefault(key, []).append(value)
+
+    def row(self) -> dict[str, Any]:
+        """Means for a ``curves.csv`` row (``None`` where nothing happened)."""
+
+        def mean(values: list) -> float | None:
+            return float(np.mean(values)) if values else None
+
+        row: dict[str, Any] = {
+            "episodes": len(self.returns),
+            "return": mean(self.returns),
+            "coverage": mean(self.coverage),
+            "success_rate": mean(self.success),
+            "collision_rate": mean(self.collided),
+        }
+        row.update({key: mean(values) for key, values in self.updates.items()})
+        return row
+
+
+@dataclass
+class FinetuneResult:
+    """Where a run left its outputs and how far it got."""
+
+    output_dir: Path
+    last_checkpoint: Path
+    env_steps: int
+    updates: int
+
+
+def _env_kwargs(cfg: FinetuneConfig, observations: str) -> dict[str, Any]:
+    return {
+        "scene": cfg.env.scene,
+        "observations": observations,
+        "controller": cfg.env.controller,
+        "spawn": "train",
+        "time_limit_s": cfg.env.time_limit_s,
+    }
+
+
+def _hyperparameters(cfg: FinetuneConfig) -> SACHyperparameters:
+    lr = cfg.learning_rate
+    return SACHyperparameters(
+        actor_lr=lr,
+        critic_lr=lr,
+        temperature_lr=lr,
+        gamma=cfg.gamma,
+        tau=cfg.tau,
+        target_entropy=-2.0,
+        grad_clip_norm=cfg.grad_clip_norm,
+    )
+
+
+def _canonical(bundle: PolicyBundle, batch: dict[str, Any]) -> dict[str, Any]:
+    return {
+        **batch,
+        "observation": encode(bundle, batch["observation"]),
+        "next_observation": encode(bundle, batch["next_observation"]),
+    }
+
+
+def _sample(
+    buffer: ReplayBuffer, demos: ReplayBuffer | None, cfg: FinetuneConfig, rng: np.random.Generator
+) -> dict[str, Any]:
+    if demos is None:
+        return buffer.sample(cfg.batch_size, rng)
+    n_demo = int(round(cfg.batch_size * cfg.offline.ratio))
+    online = buffer.sample(cfg.batch_size - n_demo, rng)
+    offline = demos.sample(n_demo, rng)
+
+    def cat(a: Any, b: Any) -> Any:
+        if isinstance(a, dict):
+            return {k: cat(a[k], b[k]) for k in a}
+        return torch.cat([a, b])
+
+    return cat(online, offline)
+
+
+def _finals(infos: dict[str, Any], done: np.ndarray) -> dict[int, dict[str, np.ndarray]]:
+    return {int(e): infos["final_obs"][e] for e in np.flatnonzero(done)}
+
+
+def finetune(cfg: FinetuneConfig) -> FinetuneResult:
+    """Run (or resume) the fine-tuning described by ``cfg``; returns where its outputs are."""
+    torch.set_num_threads(cfg.threads)
+    torch.manual_seed(cfg.seed)
+    rng = np.random.default_rng(cfg.seed)
+    out = cfg.output_path
+    out.mkdir(parents=True, exist_ok=True)
+    curves_csv, evals_csv = out / "curves.csv", out / "evaluations.csv"
+    if not cfg.resume and curves_csv.exists():
+        raise FileExistsError(
+            f"{out} already holds a run (curves.csv): pass --resume=true to continue it or "
+            "choose another --output_dir"
+        )
+
+    # 1. The policy (and, when resuming, everything else the last checkpoint saved).
+    resume_from = ckpt.last_checkpoint(out) if cfg.resume else None
+    layer_norm = cfg.offline.critic_layer_norm and cfg.offline.repo_id is not None
+    if resume_from is not None:
+        bundle = load_start_policy(
+            resume_from / ckpt.PRETRAINED, cfg.initial_temperature, layer_norm, cfg.policy.device
+        )
+    elif cfg.from_scratch:
+        bundle = None  # built after the random prefill, which gives the velocity statistics
+    else:
+        bundle = load_start_policy(
+            cfg.policy.path, cfg.initial_temperature, layer_norm, cfg.policy.device
+        )
+    observations = bundle.observations if bundle is not None else cfg.observations
+
+    # 2. Envs, buffer, demos.
+    envs = BatchedVectorEnv(
+        cfg.env.num_envs, _env_kwargs(cfg, observations), cfg.env.num_workers, cfg.env.spin_s
+    )
+    n = cfg.env.num_envs
+    buffer = ReplayBuffer(cfg.buffer_size, envs.single_observation_space, 2, n)
+    demos = None
+    if cfg.offline.repo_id:
+        demos = load_demonstrations(
+            cfg.offline.repo_id, cfg.offline.root, envs.single_observation_space, cfg.progress
+        )
+    counters = {
+        "env_steps": 0,
+        "updates": 0,
+        "owed_updates": 0.0,
+        "next_log": cfg.log_freq,
+        "next_eval": cfg.eval.freq,
+        "next_save": cfg.save_freq,
+        "wall_s": 0.0,
+    }
+    updater = SACUpdater(bundle.policy, _hyperparameters(cfg)) if bundle is not None else None
+    if resume_from is not None:
+        counters, restored = ckpt.load_training_state(resume_from, updater, rng, buffer)
+        buffer.forget_pending()
+        log.info(
+            "resumed from %s at %d env steps (buffer %s)",
+            resume_from,
+            counters["env_steps"],
+            "restored" if restored else "empty: refilled",
+        )
+    obs, _ = envs.reset(seed=cfg.seed + counters["env_steps"])
+    buffer.start(obs)
+
+    stats = RunningStats()
+    episode_return = np.zeros(n)
+    start_wall, start_steps, start_updates = (
+        time.perf_counter(),
+        counters["env_steps"],
+        counters["updates"],
+    )
+    wall_before = counters["wall_s"]
+    bar = tqdm(
+        total=cfg.steps,
+        initial=counters["env_steps"],
+        unit="step",
+        desc="uav-finetune",
+        disable=not cfg.progress,
+        dynamic_ncols=True,
+    )
+    prefill_target = counters["env_steps"] + (cfg.prefill if buffer.size == 0 else 0)
+    last_saved: Path | None = resume_from
+    try:
+        while counters["env_steps"] < cfg.steps:
+            # 3./4. Act: random during a from-scratch prefill, else a policy sample.
+            if bundle is None:
+                actions = rng.uniform([0.0, -1.0], [1.0, 1.0], size=(n, 2)).astype(np.float32)
+            else:
+                actions = act(bundle, obs, stochastic=True, device=cfg.policy.device)
+            next_obs, rewards, terminations, truncations, infos = envs.step(actions)
+            done = terminations | truncations
+            buffer.add(actions, rewards, terminations, truncations, next_obs, _finals(infos, done))
+            episode_return += rewards
+            for e in np.flatnonzero(done):
+                final = infos["final_info"]
+                stats.returns.append(float(episode_return[e]))
+                stats.coverage.append(float(final["coverage"][e]))
+                stats.success.append(bool(final["is_success"][e]))
+                stats.collided.append(bool(final["collided"][e]))
+                episode_return[e] = 0.0
+            obs = next_obs
+            counters["env_steps"] += n
+            bar.update(n)
+
+            if bundle is None and counters["env_steps"] >= prefill_target:
+                stats_v = velocity_statistics(buffer.obs, observations, buffer.rows)
+                bundle = new_policy(
+                    observations,
+                    cfg.initial_temperature,
+                    layer_norm,
+                    {
+                        "feature_dim": cfg.feature_dim,
+                        "hidden_dims": cfg.hidden_dims,
+                        "encoder_dims": cfg.encoder_dims,
+                        "encoder_depths": cfg.encoder_depths,
+                    },
+                    stats_v,
+                    cfg.policy.device,
+                )
+                updater = SACUpdater(bundle.policy, _hyperparameters(cfg))
+
+            # SAC updates, at --updates_per_step once the prefill is in.
+            if updater is not None and counters["env_steps"] >= prefill_target:
+                counters["owed_updates"] += n * cfg.updates_per_step
+                while counters["owed_updates"] >= 1.0:
+                    batch = _canonical(bundle, _sample(buffer, demos, cfg, rng))
+                    stats.add_update(updater.update(batch))
+                    counters["updates"] += 1
+                    counters["owed_updates"] -= 1.0
+
+            now = time.perf_counter() - start_wall
+            counters["wall_s"] = wall_before + now
+            if counters["env_steps"] >= counters["next_log"]:
+                row = {
+                    "env_steps": counters["env_steps"],
+                    "updates": counters["updates"],
+                    "wall_s": round(counters["wall_s"], 1),
+                    "env_steps_per_s": (counters["env_steps"] - start_steps) / max(now, 1e-9),
+                    "updates_per_s": (counters["updates"] - start_updates) / max(now, 1e-9),
+                    **stats.row(),
+                }
+                append_row(curves_csv, row)
+                write_figure(curves_csv, out / "curves.png", out.name)
+                bar.set_postfix(cov=row["coverage"], alpha=row.get("alpha"), refresh=False)
+                stats = RunningStats()
+                counters["next_log"] += cfg.log_freq
+            if (
+                cfg.eval.freq
+                and bundle is not None
+                and counters["env_steps"] >= counters["next_eval"]
+            ):
+                result = evaluate(
+                    bundle,
+                    cfg.eval.scene,
+                    cfg.eval.starts,
+                    cfg.env.controller,
+                    cfg.eval.time_limit_s,
+                )
+                append_row(evals_csv, result.row(counters["env_steps"]), EVAL_COLUMNS)
+                counters["next_eval"] += cfg.eval.freq
+            if bundle is not None and counters["env_steps"] >= counters["next_save"]:
+                counters["next_save"] += cfg.save_freq
+                last_saved = ckpt.save_checkpoint(
+                    out,
+                    counters["env_steps"],
+                    bundle,
+                    updater,
+                    counters,
+                    rng,
+                    cfg,
+                    buffer if cfg.save_buffer else None,
+                )
+        if bundle is None:
+            raise ValueError(
+                f"--steps={cfg.steps} ended inside the random prefill "
+                f"(--prefill={cfg.prefill}): nothing was trained"
+            )
+        if last_saved is None or last_saved.name != f"{counters['env_steps']:09d}":
+            last_saved = ckpt.save_checkpoint(
+                out,
+                counters["env_steps"],
+                bundle,
+                updater,
+                counters,
+                rng,
+                cfg,
+                buffer if cfg.save_buffer else None,
+            )
+    finally:
+        bar.close()
+        envs.close()
+    return FinetuneResult(out, last_saved, counters["env_steps"], counters["updates"])

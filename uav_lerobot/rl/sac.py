@@ -1,0 +1,198 @@
+"""Soft Actor-Critic for the ``uav_sac`` policy (thesis section 5.3; CleanRL's
+``sac_continuous_action.py`` is the model), on canonical observation batches.
+
+One update, top to bottom:
+
+1. critic: ``y = r + gamma (1 - terminated) (min_i Q'_i(s', a') - alpha log pi(a'|s'))`` with
+   ``a' ~ pi(s')`` and the Polyak target critics ``Q'``; loss ``sum_i mean (Q_i(s, a) - y)^2``;
+2. actor: ``mean(alpha log pi(a~|s) - min_i Q_i(s, a~))`` with ``a~ ~ pi(s)`` reparameterised;
+3. temperature: ``-mean(log_alpha (log pi(a~|s) + target_entropy))`` (auto-tuned entropy);
+4. targets: ``theta' <- (1 - tau) theta' + tau theta``.
+
+One saving over a textbook implementation: the critic encodes ``s`` once. The actor's loss
+reuses those features (detached, taken before the critic's step), so the critic's ConvNeXt runs
+forward and backward once per update instead of twice. Every loss is checked before its
+optimiser steps: a NaN or inf raises :class:`NonFiniteLossError` and leaves the weights as they
+were.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor
+
+
+class NonFiniteLossError(FloatingPointError):
+    """A SAC loss became NaN or inf; the weights were left as they were before that step."""
+
+    def __init__(self, name: str, value: float) -> None:
+        super().__init__(f"SAC {name} loss is {value}: stopped before applying it")
+        self.name, self.value = name, value
+
+
+@dataclass(frozen=True)
+class SACLosses:
+    """The three losses of one batch and what they were computed from."""
+
+    critic: Tensor
+    actor: Tensor
+    temperature: Tensor
+    q_mean: float
+    log_prob_mean: float
+    alpha: float
+
+    def scalars(self) -> dict[str, float]:
+        """Loggable floats."""
+        return {
+            "critic_loss": self.critic.item(),
+            "actor_loss": self.actor.item(),
+            "temperature_loss": self.temperature.item(),
+            "q_mean": self.q_mean,
+            "entropy": -self.log_prob_mean,
+            "alpha": self.alpha,
+        }
+
+
+def critic_loss(
+    policy: Any,
+    obs: Mapping[str, Tensor],
+    action: Tensor,
+    reward: Tensor,
+    next_obs: Mapping[str, Tensor],
+    terminated: Tensor,
+    gamma: float,
+) -> tuple[Tensor, Tensor, Tensor]:
+    """``(loss, critic features of obs, Q(s, a) (num_critics, B))`` of the soft Bellman error."""
+    with torch.no_grad():
+        next_action, next_log_prob = policy.actor.sample(next_obs)
+        next_q = policy.critic_target(next_obs, next_action).min(dim=0).values
+        soft_next = next_q - policy.temperature * next_log_prob
+        target = reward + gamma * (1.0 - terminated) * soft_next
+    features = policy.critic.encode(obs)
+    q = policy.critic.q_values(features, action)
+    loss = F.mse_loss(q, target.expand_as(q), reduction="none").mean(dim=1).sum()
+    return loss, features, q
+
+
+def actor_losses(
+    policy: Any, obs: Mapping[str, Tensor], critic_features: Tensor, target_entropy: float
+) -> tuple[Tensor, Tensor, Tensor]:
+    """``(actor loss, temperature loss, log pi (B,))`` for reparameterised samples of ``obs``."""
+    action, log_prob = policy.actor.sample(obs)
+    q = policy.critic.q_values(critic_features.detach(), action).min(dim=0).values
+    actor = (policy.temperature.detach() * log_prob - q).mean()
+    temperature = -(policy.log_alpha * (log_prob.detach() + target_entropy)).mean()
+    return actor, temperature, log_prob
+
+
+def sac_losses(
+    policy: Any, batch: Mapping[str, Any], gamma: float = 0.99, target_entropy: float = -2.0
+) -> SACLosses:
+    """All three losses of ``batch`` (``observation``, ``next_observation``: canonical inputs;
+    ``action``, ``reward``, ``terminated``), without stepping anything."""
+    obs = batch["observation"]
+    critic, features, q = critic_loss(
+        policy,
+        obs,
+        batch["action"],
+        batch["reward"],
+        batch["next_observation"],
+        batch["terminated"],
+        gamma,
+    )
+    actor, temperature, log_prob = actor_losses(policy, obs, features, target_entropy)
+    return SACLosses(
+        critic,
+        actor,
+        temperature,
+        q.mean().item(),
+        log_prob.mean().item(),
+        policy.temperature.item(),
+    )
+
+
+def _check(name: str, loss: Tensor) -> None:
+    value = loss.item()
+    if not math.isfinite(value):
+        raise NonFiniteLossError(name, value)
+
+
+@dataclass
+class SACHyperparameters:
+    """What one SAC update needs besides the networks."""
+
+    actor_lr: float = 1e-5
+    critic_lr: float = 1e-5
+    temperature_lr: float = 1e-5
+    gamma: float = 0.99
+    tau: float = 0.005
+    target_entropy: float = -2.0
+    grad_clip_norm: float = 0.0  # 0: no clipping
+
+
+class SACUpdater:
+    """Adam optimisers for actor, critics and temperature, and the update of one batch."""
+
+    def __init__(self, policy: Any, hp: SACHyperparameters) -> None:
+        self.policy, self.hp = policy, hp
+        self.actor_optimizer = torch.optim.Adam(policy.actor.parameters(), lr=hp.actor_lr)
+        self.critic_optimizer = torch.optim.Adam(policy.critic.parameters(), lr=hp.critic_lr)
+        self.temperature_optimizer = torch.optim.Adam([policy.log_alpha], lr=hp.temperature_lr)
+        self._online = list(policy.critic.parameters())
+        self._target = list(policy.critic_target.parameters())
+
+    def optimizers(self) -> dict[str, torch.optim.Optimizer]:
+        """The optimisers by name (for checkpoints)."""
+        return {
+            "actor": self.actor_optimizer,
+            "critic": self.critic_optimizer,
+            "temperature": self.temperature_optimizer,
+        }
+
+    def _step(self, optimizer: torch.optim.Optimizer, loss: Tensor, params: Any) -> None:
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        if self.hp.grad_clip_norm > 0:
+            torch.nn.utils.clip_grad_norm_(params, self.hp.grad_clip_norm)
+        optimizer.step()
+
+    def update(self, batch: Mapping[str, Any]) -> dict[str, float]:
+        """One SAC update on a canonical batch (see the module docstring); returns its scalars.
+
+        Raises :class:`NonFiniteLossError` before applying a NaN/inf loss."""
+        policy, hp = self.policy, self.hp
+        obs = batch["observation"]
+        critic, features, q = critic_loss(
+            policy,
+            obs,
+            batch["action"],
+            batch["reward"],
+            batch["next_observation"],
+            batch["terminated"],
+            hp.gamma,
+        )
+        _check("critic", critic)
+        self._step(self.critic_optimizer, critic, self._online)
+
+        actor, temperature, log_prob = actor_losses(policy, obs, features, hp.target_entropy)
+        _check("actor", actor)
+        _check("temperature", temperature)
+        self._step(self.actor_optimizer, actor, policy.actor.parameters())
+        self._step(self.temperature_optimizer, temperature, [policy.log_alpha])
+
+        with torch.no_grad():
+            torch._foreach_lerp_(self._target, self._online, hp.tau)
+        return {
+            "critic_loss": critic.item(),
+            "actor_loss": actor.item(),
+            "temperature_loss": temperature.item(),
+            "q_mean": q.mean().item(),
+            "entropy": -log_prob.mean().item(),
+            "alpha": policy.temperature.item(),
+        }
