@@ -1,0 +1,216 @@
+"""uav-finetune end to end: outputs, resume, the NaN stop, and (slow) SAC really learning."""
+
+from __future__ import annotations
+
+import copy
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from uav_lerobot.rl import cli
+from uav_lerobot.rl.buffer import ReplayBuffer
+from uav_lerobot.rl.checkpoint import last_checkpoint
+from uav_lerobot.rl.evaluate import evaluate
+from uav_lerobot.rl.policy import load_start_policy
+
+OPEN_ROOM = str(Path(__file__).with_name("open_room.yaml"))
+SMALL_NET = [
+    "--feature_dim=16",
+    "--hidden_dims=[64,64]",
+    "--encoder_dims=[8,16]",
+    "--encoder_depths=[1,1]",
+]
+
+
+def _args(out: Path, **overrides: object) -> list[str]:
+    flags = {
+        "from_scratch": "true",
+        "observations": "O4",
+        "env.scene": OPEN_ROOM,
+        "env.time_limit_s": 15,
+        "env.num_envs": 4,
+        "env.num_workers": 1,
+        "steps": 800,
+        "prefill": 200,
+        "updates_per_step": 0.25,
+        "batch_size": 32,
+        "buffer_size": 4000,
+        "eval.scene": OPEN_ROOM,
+        "eval.starts": 2,
+        "eval.freq": 400,
+        "eval.time_limit_s": 5,
+        "log_freq": 200,
+        "save_freq": 400,
+        "threads": 1,
+        "progress": "false",
+        "output_dir": out,
+    }
+    flags.update(overrides)
+    return [
+        f"--{k.replace('_', '-') if k == 'from_scratch' else k}={v}" for k, v in flags.items()
+    ] + SMALL_NET
+
+
+def _rows(path: Path) -> list[dict[str, str]]:
+    with path.open() as f:
+        return list(csv.DictReader(f))
+
+
+def test_a_run_writes_checkpoints_curves_and_evaluations(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "run"
+    assert cli.main(_args(out)) == 0
+    assert "800 env steps, 151 updates" in capsys.readouterr().out
+    rows = _rows(out / "curves.csv")
+    assert [int(r["env_steps"]) for r in rows] == [200, 400, 600, 800]
+    assert all(r["coverage"] != "" and float(r["episodes"]) > 0 for r in rows)
+    assert float(rows[-1]["updates"]) == 151 and rows[-1]["critic_loss"] != ""
+    assert (out / "curves.png").stat().st_size > 10_000
+    evals = _rows(out / "evaluations.csv")
+    assert [int(r["env_steps"]) for r in evals] == [400, 800]
+    assert all(0.0 <= float(r["coverage"]) <= 1.0 for r in evals)
+    last = last_checkpoint(out)
+    assert last.name == "000000800"
+    model = last / "pretrained_model"
+    assert json.loads((model / "config.json").read_text())["type"] == "uav_sac"
+    saved = json.loads((model / "train_config.json").read_text())
+    assert saved["steps"] == 800 and saved["from_scratch"] is True
+    # Only the newest checkpoint keeps the (large) replay buffer.
+    assert (last / "training_state" / "replay_buffer.npz").exists()
+    assert not (out / "checkpoints/000000400/training_state/replay_buffer.npz").exists()
+
+
+def test_resume_continues_from_the_saved_state(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    assert cli.main(_args(out, steps=400, **{"eval.freq": 0})) == 0
+    first = last_checkpoint(out)
+    weights = torch.load(first / "training_state" / "state.pt", weights_only=False)
+    saved_policy = load_start_policy(first / "pretrained_model", 0.2, False).policy.state_dict()
+    saved_buffer = ReplayBuffer(4000, _space(), num_envs=4)
+    saved_buffer.load(first / "training_state" / "replay_buffer.npz")
+
+    # Everything the resumed run starts from equals what was saved.
+    from uav_lerobot.rl import finetune as ft
+
+    captured = {}
+    original = ft.ckpt.load_training_state
+
+    def spy(folder, updater, rng, buffer):
+        counters, restored = original(folder, updater, rng, buffer)
+        captured.update(
+            counters=dict(counters),
+            rng=rng.bit_generator.state,
+            adam=copy.deepcopy(updater.critic_optimizer.state_dict()),
+            policy={k: v.clone() for k, v in updater.policy.state_dict().items()},
+            buffer_size=buffer.size,
+            restored=restored,
+        )
+        return counters, restored
+
+    ft.ckpt.load_training_state = spy
+    try:
+        assert cli.main(["--resume=true", f"--output_dir={out}", "--steps=600"]) == 0
+    finally:
+        ft.ckpt.load_training_state = original
+    assert captured["restored"] and captured["counters"]["env_steps"] == 400
+    assert captured["counters"]["updates"] == weights["counters"]["updates"] == 51
+    assert captured["rng"] == weights["numpy_rng"]
+    for key, value in saved_policy.items():
+        assert torch.equal(captured["policy"][key], value), key
+    saved_adam = weights["optimizers"]["critic"]["state"]
+    for index, state in captured["adam"]["state"].items():
+        assert torch.equal(state["exp_avg"], saved_adam[index]["exp_avg"])
+    assert captured["buffer_size"] == saved_buffer.size > 0
+    # ...and the run went on from there: steps and updates continue, curves are appended.
+    rows = _rows(out / "curves.csv")
+    assert [int(r["env_steps"]) for r in rows] == [200, 400, 600]
+    assert int(rows[-1]["updates"]) == 101
+    assert last_checkpoint(out).name == "000000600"
+
+
+def _space():
+    from uav_lerobot.envs.explore_env import ExploreEnv
+
+    return ExploreEnv(scene=OPEN_ROOM, observations="O4").observation_space
+
+
+def test_a_nan_loss_stops_the_run_and_keeps_the_last_good_checkpoint(
+    tmp_path: Path, capsys, monkeypatch
+) -> None:
+    from uav_lerobot.rl import finetune as ft
+    from uav_lerobot.rl.sac import SACUpdater
+
+    class PoisonedAfter(SACUpdater):
+        """Feeds NaN rewards once the first checkpoint (400 env steps) exists."""
+
+        def update(self, batch):
+            if (tmp_path / "run/checkpoints/000000400").exists():
+                batch = {**batch, "reward": torch.full_like(batch["reward"], float("nan"))}
+            return super().update(batch)
+
+    monkeypatch.setattr(ft, "SACUpdater", PoisonedAfter)
+    assert cli.main(_args(tmp_path / "run", **{"eval.freq": 0})) == 3
+    err = capsys.readouterr().err
+    assert "critic loss is nan" in err and "last good checkpoint" in err
+    last = last_checkpoint(tmp_path / "run")
+    assert last.name == "000000400"
+    policy = load_start_policy(last / "pretrained_model", 0.2, False).policy
+    assert all(torch.isfinite(p).all() for p in policy.state_dict().values())
+
+
+def test_bad_invocations_are_refused_with_a_reason(tmp_path: Path, capsys) -> None:
+    assert cli.main(["--steps=10"]) == 2
+    assert "--policy.path" in capsys.readouterr().err
+    assert cli.main(["--from-scratch=true", "--observations=O9"]) == 2
+    assert "O1, O2" in capsys.readouterr().err
+    assert cli.main(["--resume=true", f"--output_dir={tmp_path}"]) == 2
+    assert "no checkpoint" in capsys.readouterr().err
+    assert (
+        cli.main(
+            [
+                "--policy.path=/nonexistent/pretrained_model",
+                f"--output_dir={tmp_path}",
+                "--progress=false",
+            ]
+        )
+        == 2
+    )
+    assert "not a directory" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_sac_from_scratch_learns_to_cover_the_open_room(tmp_path: Path) -> None:
+    """A real learning test: random flight covers ~36 % of the room before crashing; after
+    4,000 env steps SAC must fly collision-free to >= 70 % coverage from fixed starts."""
+    from uav_lerobot.envs.explore_env import ExploreEnv
+
+    env = ExploreEnv(scene=OPEN_ROOM, observations="O4", time_limit_s=15.0)
+    rng = np.random.default_rng(0)
+    random_coverage = []
+    for episode in range(16):
+        env.reset(seed=episode)
+        while True:
+            *_, terminated, truncated, info = env.step(rng.uniform([0, -1], [1, 1]))
+            if terminated or truncated:
+                random_coverage.append(info["coverage"])
+                break
+    out = tmp_path / "learn"
+    args = _args(
+        out,
+        steps=4000,
+        prefill=500,
+        updates_per_step=0.5,
+        batch_size=64,
+        buffer_size=20000,
+        lr=1e-3,
+        **{"eval.freq": 0, "eval.starts": 8},
+    )
+    assert cli.main(args) == 0
+    bundle = load_start_policy(last_checkpoint(out) / "pretrained_model", 0.2, False)
+    result = evaluate(bundle, OPEN_ROOM, starts=8, time_limit_s=15.0)
+    assert np.mean(random_coverage) < 0.45
+    assert result.coverage >= 0.70, result
+    assert result.collision_rate <= 0.25, result

@@ -1,0 +1,104 @@
+"""A uav_bc checkpoint becomes a uav_sac policy with the same actions; uav_sac checkpoints load
+through LeRobot's own API and fly in uav-eval."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from lerobot.configs import FeatureType, PreTrainedConfig
+from lerobot.policies.factory import get_policy_class, make_pre_post_processors
+from lerobot_policy_uav.configuration_uav_bc import UAVBCConfig
+from lerobot_policy_uav.modeling_uav_bc import UAVBCPolicy
+from lerobot_policy_uav.modeling_uav_sac import UAVSACPolicy
+from lerobot_policy_uav.observations import dataset_input_features
+from lerobot_policy_uav.processor_uav_bc import make_uav_bc_pre_post_processors
+
+from uav_lerobot.envs.explore_env import ExploreEnv
+from uav_lerobot.evaluation.checkpoint import load_checkpoint_pilot
+from uav_lerobot.rl.policy import act, env_batch, load_start_policy, new_policy
+
+VELOCITY_STATS = {
+    "observation.linear_velocity": {
+        "mean": np.array([0.3, 0.0, 0.0]),
+        "std": np.array([0.2, 0.1, 0.0]),
+    },
+    "observation.angular_velocity": {"mean": np.zeros(3), "std": np.array([0.0, 0.0, 0.5])},
+}
+
+
+def _env_observations(observations: str, n: int = 6) -> dict[str, np.ndarray]:
+    env = ExploreEnv(scene="tiny", observations=observations)
+    obs, _ = env.reset(seed=3)
+    frames = [obs]
+    for _ in range(n - 1):
+        frames.append(env.step(np.array([0.4, 0.7], np.float32))[0])
+    return {k: np.stack([f[k] for f in frames]) for k in obs}
+
+
+def _bc_checkpoint(observations: str, path: Path) -> Path:
+    features = dataset_input_features()
+    config = UAVBCConfig(
+        observations=observations,
+        device="cpu",
+        input_features={k: v for k, v in features.items() if v.type is not FeatureType.ACTION},
+        output_features={k: v for k, v in features.items() if v.type is FeatureType.ACTION},
+    )
+    torch.manual_seed(11)
+    policy = UAVBCPolicy(config)
+    with torch.no_grad():  # make the weights unlike a fresh init (bias the mean head)
+        policy.actor.mean.bias.add_(torch.tensor([0.3, -0.2]))
+    stats = {
+        k: {s: torch.as_tensor(v, dtype=torch.float32) for s, v in d.items()}
+        for k, d in VELOCITY_STATS.items()
+    }
+    pre, post = make_uav_bc_pre_post_processors(config, stats)
+    for part in (policy, pre, post):
+        part.save_pretrained(path)
+    return path
+
+
+@pytest.mark.parametrize("observations", ["O4", "O6"])
+def test_bc_checkpoint_gives_a_sac_actor_with_bit_identical_actions(
+    observations: str, tmp_path: Path
+) -> None:
+    path = _bc_checkpoint(observations, tmp_path / "bc")
+    config = PreTrainedConfig.from_pretrained(path)
+    bc = UAVBCPolicy.from_pretrained(path, config=config).eval()
+    pre, post = make_pre_post_processors(config, pretrained_path=str(path))
+    obs = _env_observations(observations)
+    expected = post(bc.select_action(pre(env_batch(obs)))).numpy()
+
+    bundle = load_start_policy(path, temperature=0.01, critic_layer_norm=False)
+    assert bundle.policy.config.type == "uav_sac"
+    assert bundle.policy.config.network_spec() == config.network_spec()
+    np.testing.assert_array_equal(act(bundle, obs, stochastic=False), expected)
+    assert bundle.policy.temperature.item() == pytest.approx(0.01)
+
+
+def test_uav_sac_checkpoint_loads_through_lerobot_and_flies_in_uav_eval(tmp_path: Path) -> None:
+    small = {
+        "feature_dim": 16,
+        "hidden_dims": (32, 32),
+        "encoder_dims": (8,),
+        "encoder_depths": (1,),
+    }
+    bundle = new_policy("O4", 0.2, critic_layer_norm=True, network=small)
+    for part in (bundle.policy, bundle.preprocessor, bundle.postprocessor):
+        part.save_pretrained(tmp_path)
+    config = PreTrainedConfig.from_pretrained(tmp_path)
+    assert config.type == "uav_sac" and config.critic_layer_norm
+    policy_cls = get_policy_class("uav_sac")
+    assert policy_cls is UAVSACPolicy
+    reloaded = policy_cls.from_pretrained(tmp_path, config=config)
+    for key, value in bundle.policy.state_dict().items():
+        assert torch.equal(reloaded.state_dict()[key], value), key
+
+    obs = _env_observations("O4", n=1)
+    pilot = load_checkpoint_pilot(tmp_path)
+    env = ExploreEnv(scene="tiny", observations="O4")
+    first, _ = env.reset(seed=3)
+    action = pilot.act(env, first)
+    np.testing.assert_array_equal(action, act(bundle, obs, stochastic=False)[0])

@@ -1,0 +1,141 @@
+"""SAC's losses, update, target networks and NaN guard, on a small uav_sac policy."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from uav_lerobot.rl.policy import encode, env_batch, new_policy
+from uav_lerobot.rl.sac import (
+    NonFiniteLossError,
+    SACHyperparameters,
+    SACUpdater,
+    critic_loss,
+    sac_losses,
+)
+
+SMALL = {"feature_dim": 8, "hidden_dims": (32, 32), "encoder_dims": (8,), "encoder_depths": (1,)}
+
+
+def _env_obs(batch: int, seed: int) -> dict[str, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    return {
+        "occupancy": rng.integers(0, 4, (batch, 64, 64)).astype(np.uint8),
+        "depth_line": rng.uniform(0.2, 4.0, (batch, 64)).astype(np.float32),
+        "semantic_line": rng.integers(0, 6, (batch, 64)).astype(np.uint8),
+    }
+
+
+@pytest.fixture
+def bundle():
+    torch.manual_seed(0)
+    return new_policy("O4", temperature=0.2, critic_layer_norm=False, network=SMALL)
+
+
+def _batch(bundle, batch: int = 16, seed: int = 0) -> dict:
+    rng = np.random.default_rng(seed + 100)
+    return {
+        "observation": encode(bundle, env_batch(_env_obs(batch, seed))),
+        "next_observation": encode(bundle, env_batch(_env_obs(batch, seed + 1))),
+        "action": torch.from_numpy(rng.uniform([0, -1], [1, 1], (batch, 2)).astype(np.float32)),
+        "reward": torch.from_numpy(rng.normal(size=batch).astype(np.float32)),
+        "terminated": torch.from_numpy((rng.random(batch) < 0.3).astype(np.float32)),
+    }
+
+
+def test_critic_target_is_the_reward_when_gamma_is_zero(bundle) -> None:
+    batch = _batch(bundle)
+    policy = bundle.policy
+    loss, _, q = critic_loss(
+        policy,
+        batch["observation"],
+        batch["action"],
+        batch["reward"],
+        batch["next_observation"],
+        batch["terminated"],
+        gamma=0.0,
+    )
+    expected = sum(((q[i] - batch["reward"]) ** 2).mean() for i in range(q.shape[0]))
+    torch.testing.assert_close(loss, expected)
+    assert q.shape == (2, 16)
+
+
+def test_terminal_transitions_do_not_bootstrap(bundle) -> None:
+    batch = _batch(bundle)
+    batch["terminated"] = torch.ones(16)
+    policy = bundle.policy
+    with torch.no_grad():
+        policy.critic_target.heads[0][-1].bias.fill_(1e6)  # a huge target Q must not leak in
+        loss_far, _, q = critic_loss(
+            policy,
+            batch["observation"],
+            batch["action"],
+            batch["reward"],
+            batch["next_observation"],
+            batch["terminated"],
+            gamma=0.99,
+        )
+    expected = sum(((q[i] - batch["reward"]) ** 2).mean() for i in range(2))
+    torch.testing.assert_close(loss_far, expected)
+
+
+def test_updates_fit_the_critic_and_move_targets_by_tau(bundle) -> None:
+    batch = _batch(bundle)
+    hp = SACHyperparameters(actor_lr=1e-3, critic_lr=1e-3, temperature_lr=1e-3, tau=0.1)
+    updater = SACUpdater(bundle.policy, hp)
+    policy = bundle.policy
+    target_before = [p.clone() for p in policy.critic_target.parameters()]
+    first = updater.update(batch)
+    online_after = list(policy.critic.parameters())
+    for t0, t1, p in zip(
+        target_before, policy.critic_target.parameters(), online_after, strict=True
+    ):
+        torch.testing.assert_close(t1, 0.9 * t0 + 0.1 * p)
+    for _ in range(60):
+        last = updater.update(batch)
+    assert last["critic_loss"] < 0.5 * first["critic_loss"]
+    assert set(first) == {
+        "critic_loss",
+        "actor_loss",
+        "temperature_loss",
+        "q_mean",
+        "entropy",
+        "alpha",
+    }
+
+
+def test_temperature_rises_when_entropy_is_below_target(bundle) -> None:
+    policy = bundle.policy
+    with torch.no_grad():
+        policy.actor.log_std.bias.fill_(-20.0)  # near-deterministic: entropy far below target
+    updater = SACUpdater(policy, SACHyperparameters(temperature_lr=1e-2))
+    alpha0 = policy.temperature.item()
+    for _ in range(5):
+        updater.update(_batch(bundle))
+    assert policy.temperature.item() > alpha0
+
+
+def test_policy_forward_reports_the_same_losses(bundle) -> None:
+    batch = _batch(bundle)
+    torch.manual_seed(7)  # the same action samples in both
+    total, info = bundle.policy.forward({**batch, "gamma": 0.99})
+    torch.manual_seed(7)
+    losses = sac_losses(bundle.policy, batch, gamma=0.99, target_entropy=-2.0)
+    assert math.isclose(info["critic_loss"], losses.critic.item(), rel_tol=1e-6)
+    assert math.isclose(
+        total.item(), (losses.critic + losses.actor + losses.temperature).item(), rel_tol=1e-5
+    )
+
+
+def test_a_nan_loss_stops_before_touching_the_weights(bundle) -> None:
+    batch = _batch(bundle)
+    batch["reward"][3] = float("nan")
+    updater = SACUpdater(bundle.policy, SACHyperparameters(critic_lr=1e-2, actor_lr=1e-2))
+    before = {k: v.clone() for k, v in bundle.policy.state_dict().items()}
+    with pytest.raises(NonFiniteLossError, match="critic loss is nan"):
+        updater.update(batch)
+    for key, value in bundle.policy.state_dict().items():
+        assert torch.equal(value, before[key]), key
