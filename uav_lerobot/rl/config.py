@@ -114,8 +114,9 @@ class FinetuneConfig:
     buffer_size: int = 500_000
     # Transitions collected before the first update, by the start policy (BC) or at random.
     prefill: int = 10_000
-    # Gradient updates per env step (all envs together): 1/16 by default, see docs/sac.md.
-    updates_per_step: float = 0.0625
+    # Gradient updates per env step (all envs together). 0.02 (one update per 50 env steps) is
+    # what fits 1M env steps into 3 hours on a 2-core CPU (scripts/bench_sac.py; docs/sac.md).
+    updates_per_step: float = 0.02
     # Global gradient-norm clip of each optimiser step (0: none).
     grad_clip_norm: float = 0.0
     # Save a checkpoint every this many env steps (and at the end).
