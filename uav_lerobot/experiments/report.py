@@ -1,0 +1,199 @@
+"""The reproduction's report: our ``uav-eval`` results next to the thesis's (Tables 7.1-7.9).
+
+Scenes pair by position: our ``test_A``, ``test_B``, ``test_C`` with the thesis's A, B, C (its
+scenes were Isaac Sim offices; ours are different floors, so compare orderings and magnitudes).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import cv2
+
+from uav_lerobot.evaluation.plots import coverage_bar_chart
+from uav_lerobot.rl.curves import curves_figure, read_rows
+
+THESIS = json.loads((Path(__file__).with_name("thesis_results.json")).read_text())
+THESIS_SCENES = {"test_A": "A", "test_B": "B", "test_C": "C"}
+
+
+def _write_png(path: Path, image: Any) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    cv2.imwrite(str(path), cv2.cvtColor(image, cv2.COLOR_RGB2BGR))
+
+
+def write_learning_curves(runs: Mapping[str, Path], png: Path) -> None:
+    """One figure of the runs' ``curves.csv`` (those that exist), one line per run."""
+    rows = {name: read_rows(path) for name, path in runs.items() if path.exists()}
+    if rows:
+        _write_png(png, curves_figure(rows))
+
+
+def _results(path: Path) -> dict[str, Any] | None:
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+def _by_path(results: dict[str, Any]) -> dict[str, str]:
+    """Policy label in ``results`` for each checkpoint path (and the baselines by name)."""
+    out = {}
+    for policy in results["policies"]:
+        key = str(Path(policy["path"]).resolve()) if policy.get("path") else policy["name"]
+        out[key] = policy["name"]
+    return out
+
+
+def _cell(summary: Mapping[str, Any]) -> str:
+    return (
+        f"{summary['coverage_mean']:.1f} ± {summary['coverage_std']:.1f} | "
+        f"{summary['time_mean']:.0f} ± {summary['time_std']:.0f} | "
+        f"{summary['collision_rate']:.1f} | {summary['success_rate']:.1f}"
+    )
+
+
+def _thesis_cell(table: str, setting: str, scene: str) -> str:
+    for row in THESIS[table]:
+        if row["setting"] == setting and row["scene"] == THESIS_SCENES.get(scene):
+            cov = row["coverage"]
+            spread = f" ± {cov[1]:.1f}" if cov[1] is not None else ""
+            return f"{cov[0]:.1f}{spread} | {row['collision_rate']:.1f} | {row['success_rate']:.1f}"
+    return "- | - | -"
+
+
+_HEADER = (
+    "| {what} | scene | coverage % | time s | collision % | success % | thesis coverage % | "
+    "thesis collision % | thesis success % |\n|---|---|---|---|---|---|---|---|---|\n"
+)
+
+
+def _table(
+    title: str,
+    command: str,
+    what: str,
+    thesis_table: str,
+    rows: Sequence[tuple[str, str, Mapping[str, Any], str]],
+) -> str:
+    lines = [f"## {title}\n\n", f"`{command}`\n\n", _HEADER.format(what=what)]
+    for setting, scene, summary, thesis_setting in rows:
+        lines.append(
+            f"| {setting} | {scene} | {_cell(summary)} | "
+            f"{_thesis_cell(thesis_table, thesis_setting, scene)} |\n"
+        )
+    return "".join(lines) + "\n"
+
+
+def _bc_rows(
+    runs: Mapping[str, Path],
+) -> tuple[
+    list[tuple[str, str, Mapping[str, Any], str]], dict[str, dict[str, tuple[float, float]]]
+]:
+    """Table rows and chart bars of the BC runs ``{setting: run folder}`` that were evaluated."""
+    rows, chart = [], {}
+    for setting, folder in runs.items():
+        results = _results(folder / "eval" / "results.json")
+        if results is None:
+            continue
+        per_scene = next(iter(results["results"].values()))
+        for scene in results["scenes"]:
+            rows.append((setting, scene, per_scene[scene], setting))
+        chart[setting] = {
+            s: (per_scene[s]["coverage_mean"], per_scene[s]["coverage_std"])
+            for s in results["scenes"]
+        }
+    return rows, chart
+
+
+def write_report(
+    out: Path,
+    observation_sets: Sequence[str],
+    ablation_trajectories: int,
+    trajectory_counts: Sequence[int],
+    rl_bc_run: Path,
+) -> Path:
+    """``OUTPUT/report/report.md`` plus a coverage bar chart per table; returns the markdown."""
+    report = out / "report"
+    report.mkdir(parents=True, exist_ok=True)
+    parts = [
+        "# Reproduction of the thesis's experiments\n\n",
+        f"Thesis figures: {THESIS['source']}.\n",
+        "Our scenes pair by position (test_A with A, ...): compare orderings and magnitudes.\n\n",
+    ]
+    tables = (
+        (
+            "ablation",
+            f"Ablation: BC per observation set, {ablation_trajectories} trajectories",
+            "set",
+            {o: out / "bc" / f"{o}_n{ablation_trajectories:02d}" for o in observation_sets},
+        ),
+        (
+            "trajectories",
+            "Trajectories: BC (O4) per number of expert trajectories",
+            "trajectories",
+            {str(c): out / "bc" / f"O4_n{c:02d}" for c in trajectory_counts},
+        ),
+    )
+    for stage, title, what, runs in tables:
+        rows, chart = _bc_rows(runs)
+        if rows:
+            command = f"python scripts/reproduce.py --stages=data,{stage}"
+            parts.append(_table(title, command, what, stage, rows))
+            _write_png(
+                report / f"{stage}_coverage.png",
+                coverage_bar_chart(
+                    chart, sorted({r[1] for r in rows}), f"{title}: coverage (mean +/- std)"
+                ),
+            )
+    results = _results(out / "rl" / "eval" / "results.json")
+    if results is not None:
+        labels = _by_path(results)
+        named = {
+            "frontier": labels.get("frontier"),
+            "BC": labels.get(
+                str((rl_bc_run / "train/checkpoints/last/pretrained_model").resolve())
+            ),
+            "SAC": labels.get(
+                str((out / "rl/sac/run/checkpoints/last/pretrained_model").resolve())
+            ),
+            "BC+SAC": labels.get(
+                str((out / "rl/bc_sac/run/checkpoints/last/pretrained_model").resolve())
+            ),
+        }
+        thesis_setting = {"SAC": "SAC, continuous", "BC+SAC": "BC + SAC, continuous"}
+        rl_rows, rl_chart = [], {}
+        for name, label in named.items():
+            if label is None:
+                continue
+            per_scene = results["results"][label]
+            for scene in results["scenes"]:
+                rl_rows.append((name, scene, per_scene[scene], thesis_setting.get(name, "-")))
+            rl_chart[name] = {
+                s: (per_scene[s]["coverage_mean"], per_scene[s]["coverage_std"])
+                for s in results["scenes"]
+            }
+        parts.append(
+            _table(
+                "RL: SAC vs BC+SAC at equal env steps, frontier baseline",
+                "python scripts/reproduce.py --stages=data,rl",
+                "policy",
+                "rl",
+                rl_rows,
+            )
+        )
+        _write_png(
+            report / "rl_coverage.png",
+            coverage_bar_chart(
+                rl_chart, results["scenes"], "SAC vs BC+SAC vs frontier: coverage (mean +/- std)"
+            ),
+        )
+        if (out / "rl" / "learning_curves.png").exists():
+            parts.append("Learning curves (SAC vs BC+SAC): `rl/learning_curves.png`.\n\n")
+    times = out / "stage_times.json"
+    if times.exists():
+        parts.append("## Stage wall times (s)\n\n| stage | wall s |\n|---|---|\n")
+        for stage, seconds in json.loads(times.read_text()).items():
+            parts.append(f"| {stage} | {seconds:.0f} |\n")
+    path = report / "report.md"
+    path.write_text("".join(parts))
+    return path

@@ -1,0 +1,416 @@
+"""The thesis's experiments on our scenes, staged, cached and resumable (``scripts/reproduce.py``).
+
+Stages (each one's outputs live in ``OUTPUT/<stage>/``; a finished step is skipped when its
+outputs exist, so an interrupted run continues where it stopped):
+
+- ``data``: the expert recipe recorded with ``uav-record`` and augmented with ``uav-augment``;
+- ``ablation``: BC (``lerobot-train --policy.type=uav_bc``) on ``--ablation_trajectories``
+  trajectories for each observation set, evaluated by ``uav-eval`` (thesis Tables 7.1-7.3);
+- ``trajectories``: BC (O4) on 5..30 trajectories (Tables 7.4-7.6);
+- ``rl``: SAC from scratch and BC+SAC (from the O4 BC on all trajectories) at equal env steps
+  with ``uav-finetune``, evaluated with the frontier expert as baseline (Tables 7.7-7.9), plus
+  their learning curves side by side;
+- ``report``: markdown tables next to the thesis's figures and bar charts, in ``OUTPUT/report``.
+
+Every step is the real CLI a user would type (printed before it runs). ``stage_times.json``
+records each stage's wall time. ``--preset=quick`` runs the same stages on the tiny scene in a
+few minutes (what the test runs).
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+from uav_lerobot.data.provenance import read_sidecar
+
+BIN = Path(sys.executable).parent
+STAGES = ("data", "ablation", "trajectories", "rl", "report")
+ROUND_SEP = ","
+
+
+@dataclass
+class ReproduceConfig:
+    """scripts/reproduce.py: the thesis's BC ablations and SAC vs BC+SAC, staged and cached.
+
+    Every stage's outputs go to OUTPUT_DIR/<stage>; rerunning skips what is finished.
+    --preset=quick shrinks everything to the tiny scene (minutes); --preset=full is the thesis.
+    """
+
+    output_dir: Path = Path("outputs/reproduce")
+    # Comma-separated stages to run (data, ablation, trajectories, rl, report) or "all".
+    stages: str = "all"
+    # full: the thesis's protocol on test_A..C x 60 starts; quick: tiny settings for a smoke run.
+    preset: str = "full"
+    # Torch threads / eval workers (2 cores here).
+    workers: int = 2
+
+    def __post_init__(self) -> None:
+        if self.preset not in PRESETS:
+            raise ValueError(f"--preset must be one of {', '.join(PRESETS)}, got {self.preset!r}")
+        unknown = set(self.stage_list) - set(STAGES)
+        if unknown:
+            raise ValueError(
+                f"unknown stage(s) {', '.join(sorted(unknown))}: use {', '.join(STAGES)}"
+            )
+
+    @property
+    def stage_list(self) -> list[str]:
+        """The stages to run, in pipeline order."""
+        asked = STAGES if self.stages == "all" else tuple(s.strip() for s in self.stages.split(","))
+        return [s for s in STAGES if s in asked] + [s for s in asked if s not in STAGES]
+
+
+@dataclass(frozen=True)
+class Preset:
+    """The sizes of one reproduction."""
+
+    recipe: dict | str
+    bc_steps: int
+    bc_batch: int
+    observation_sets: tuple[str, ...]
+    ablation_trajectories: int
+    trajectory_counts: tuple[int, ...]
+    rl_steps: int
+    rl_prefill: int
+    rl_updates_per_step: float
+    train_scenes: str
+    eval_scenes: str
+    eval_starts: int | None  # None: every start
+    time_limit_s: float
+    noise_copies: int
+    heldout_scene: str  # uav-finetune's periodic evaluation scene
+
+
+PRESETS: dict[str, Preset] = {
+    "full": Preset(
+        recipe="datasets/thesis_expert.yaml",
+        bc_steps=2000,
+        bc_batch=200,
+        observation_sets=("O1", "O2", "O3", "O4", "O5", "O6"),
+        ablation_trajectories=20,
+        trajectory_counts=(5, 10, 15, 20, 25, 30),
+        rl_steps=1_000_000,
+        rl_prefill=10_000,
+        rl_updates_per_step=0.02,
+        train_scenes="train_1,train_2,train_3",
+        eval_scenes="test_A,test_B,test_C",
+        eval_starts=None,
+        time_limit_s=1500.0,
+        noise_copies=1,
+        heldout_scene="gen:101",
+    ),
+    "quick": Preset(
+        recipe={
+            "description": "reproduce.py --preset=quick: two short frontier flights in tiny",
+            "entries": [
+                {
+                    "scene": "tiny",
+                    "expert": "frontier",
+                    "episodes": 2,
+                    "seed": 0,
+                    "time_limit_s": 60,
+                },
+            ],
+        },
+        bc_steps=10,
+        bc_batch=16,
+        observation_sets=("O1", "O4"),
+        ablation_trajectories=2,
+        trajectory_counts=(1, 2),
+        rl_steps=400,
+        rl_prefill=200,
+        rl_updates_per_step=0.05,
+        train_scenes="tiny",
+        eval_scenes="tiny",
+        eval_starts=1,
+        time_limit_s=10.0,
+        noise_copies=0,
+        heldout_scene="tiny",
+    ),
+}
+
+
+def run(cmd: Sequence[str], log: Path) -> None:
+    """Run a CLI (printed first), its output appended to ``log``; raise if it fails."""
+    print("$ " + " ".join(str(c) for c in cmd), flush=True)
+    log.parent.mkdir(parents=True, exist_ok=True)
+    with log.open("a") as f:
+        f.write("$ " + " ".join(str(c) for c in cmd) + "\n")
+        f.flush()
+        proc = subprocess.run([str(c) for c in cmd], stdout=f, stderr=subprocess.STDOUT)
+    if proc.returncode != 0:
+        tail = log.read_text()[-3000:]
+        raise RuntimeError(
+            f"{Path(cmd[0]).name} failed (exit {proc.returncode}); log {log}:\n{tail}"
+        )
+
+
+def cached(marker: Path, step: Callable[[], None]) -> bool:
+    """Run ``step`` unless ``marker`` exists, then create it; whether it ran."""
+    if marker.exists():
+        return False
+    step()
+    marker.parent.mkdir(parents=True, exist_ok=True)
+    marker.write_text(time.strftime("%Y-%m-%dT%H:%M:%S%z") + "\n")
+    return True
+
+
+class Reproduction:
+    """The stages of one reproduction into ``cfg.output_dir``."""
+
+    def __init__(self, cfg: ReproduceConfig) -> None:
+        self.cfg = cfg
+        self.preset = PRESETS[cfg.preset]
+        self.out = cfg.output_dir.resolve()
+        self.data_dir = self.out / "data"
+        self.expert_root = self.data_dir / "expert"
+        self.augmented_root = self.data_dir / "expert_aug"
+
+    # ------------------------------------------------------------------ data
+    def data(self) -> None:
+        """Record the expert recipe and augment it."""
+        p, d = self.preset, self.data_dir
+        recipe = p.recipe
+        if isinstance(recipe, dict):
+            d.mkdir(parents=True, exist_ok=True)
+            (d / "recipe.yaml").write_text(yaml.safe_dump(recipe, sort_keys=False))
+            recipe = str(d / "recipe.yaml")
+        cached(
+            d / ".recorded",
+            lambda: run(
+                [
+                    BIN / "uav-record",
+                    f"--recipe={recipe}",
+                    "--repo-id=local/expert",
+                    f"--root={self.expert_root}",
+                    "--progress=false",
+                    "--resume=true",
+                ],
+                d / "log.txt",
+            ),
+        )
+        noise = (
+            ["--action-noise=0.05", f"--noise-copies={p.noise_copies}"] if p.noise_copies else []
+        )
+        cached(
+            d / ".augmented",
+            lambda: run(
+                [
+                    BIN / "uav-augment",
+                    "--repo-id=local/expert",
+                    f"--root={self.expert_root}",
+                    "--out-repo-id=local/expert_aug",
+                    f"--out-root={self.augmented_root}",
+                    "--flip=true",
+                    *noise,
+                    "--progress=false",
+                    "--resume=true",
+                ],
+                d / "log.txt",
+            ),
+        )
+
+    def trajectory_subset(self, count: int) -> list[int]:
+        """Augmented-dataset episodes derived from the first ``count`` expert trajectories,
+        taken round-robin over the training scenes (so 5 trajectories span every scene)."""
+        source = read_sidecar(self.expert_root)
+        by_scene: dict[str, list[int]] = {}
+        for episode in sorted(source):
+            by_scene.setdefault(source[episode]["scene"], []).append(episode)
+        order = [
+            eps[i]
+            for i in range(max(map(len, by_scene.values())))
+            for eps in by_scene.values()
+            if i < len(eps)
+        ]
+        if count > len(order):
+            raise ValueError(f"{count} trajectories asked, the recipe recorded {len(order)}")
+        chosen = set(order[:count])
+        augmented = read_sidecar(self.augmented_root)
+        return sorted(e for e, rec in augmented.items() if rec["source_episode"] in chosen)
+
+    # ------------------------------------------------------------------ BC
+    def bc_run(self, observations: str, trajectories: int) -> Path:
+        """Folder of the BC run (set, trajectory count): shared by every stage that needs it
+        (the ablation's O4 run is the trajectory study's run at the same count)."""
+        return self.out / "bc" / f"{observations}_n{trajectories:02d}"
+
+    def train_bc(self, observations: str, trajectories: int) -> Path:
+        """``lerobot-train`` uav_bc on a trajectory subset; its ``pretrained_model/``."""
+        p = self.preset
+        out = self.bc_run(observations, trajectories)
+        episodes = self.trajectory_subset(trajectories)
+        cached(
+            out / ".trained",
+            lambda: run(
+                [
+                    BIN / "lerobot-train",
+                    "--policy.type=uav_bc",
+                    f"--policy.observations={observations}",
+                    "--dataset.repo_id=local/expert_aug",
+                    f"--dataset.root={self.augmented_root}",
+                    f"--dataset.episodes=[{','.join(map(str, episodes))}]",
+                    "--dataset.use_imagenet_stats=false",
+                    f"--batch_size={p.bc_batch}",
+                    f"--steps={p.bc_steps}",
+                    "--policy.device=cpu",
+                    "--policy.push_to_hub=false",
+                    "--env_eval_freq=0",
+                    "--wandb.enable=false",
+                    f"--num_workers={self.cfg.workers}",
+                    f"--log_freq={max(p.bc_steps // 20, 1)}",
+                    f"--save_freq={p.bc_steps}",
+                    f"--output_dir={out / 'train'}",
+                ],
+                out / "log.txt",
+            ),
+        )
+        return out / "train/checkpoints/last/pretrained_model"
+
+    def evaluate(self, out: Path, policy_flags: Sequence[str]) -> Path:
+        """``uav-eval`` on the test scenes into ``out``; its ``results.json``."""
+        p = self.preset
+        starts = [] if p.eval_starts is None else [f"--starts={p.eval_starts}"]
+        cached(
+            out / ".evaluated",
+            lambda: run(
+                [
+                    BIN / "uav-eval",
+                    *policy_flags,
+                    f"--scenes={p.eval_scenes}",
+                    *starts,
+                    f"--time_limit_s={p.time_limit_s}",
+                    f"--workers={self.cfg.workers}",
+                    "--progress=false",
+                    f"--output_dir={out}",
+                ],
+                out.parent / "log.txt",
+            ),
+        )
+        return out / "results.json"
+
+    def bc(self, observations: str, trajectories: int) -> Path:
+        """Train (or reuse) and evaluate one BC run; its ``results.json``."""
+        model = self.train_bc(observations, trajectories)
+        return self.evaluate(
+            self.bc_run(observations, trajectories) / "eval", [f"--policy.path={model}"]
+        )
+
+    def ablation(self) -> None:
+        """BC per observation set on ``ablation_trajectories`` trajectories, evaluated."""
+        for obs in self.preset.observation_sets:
+            self.bc(obs, self.preset.ablation_trajectories)
+
+    def trajectories(self) -> None:
+        """BC (O4) per trajectory count, evaluated."""
+        for count in self.preset.trajectory_counts:
+            self.bc("O4", count)
+
+    # ------------------------------------------------------------------ RL
+    def finetune(self, name: str, start: Sequence[str]) -> Path:
+        """``uav-finetune`` run ``name``; its last ``pretrained_model/``."""
+        p = self.preset
+        out = self.out / "rl" / name
+        cached(
+            out / ".trained",
+            lambda: run(
+                [
+                    BIN / "uav-finetune",
+                    *start,
+                    f"--env.scene={p.train_scenes}",
+                    f"--steps={p.rl_steps}",
+                    f"--prefill={p.rl_prefill}",
+                    f"--updates_per_step={p.rl_updates_per_step}",
+                    f"--env.time_limit_s={p.time_limit_s}",
+                    f"--eval.scene={p.heldout_scene}",
+                    f"--eval.time_limit_s={p.time_limit_s}",
+                    f"--save_freq={max(p.rl_steps // 10, 1)}",
+                    f"--log_freq={max(p.rl_steps // 50, 1)}",
+                    f"--eval.freq={max(p.rl_steps // 10, 1)}",
+                    f"--threads={self.cfg.workers}",
+                    "--progress=false",
+                    f"--output_dir={out / 'run'}",
+                    *(["--resume=true"] if (out / "run/checkpoints/last").exists() else []),
+                ],
+                out / "log.txt",
+            ),
+        )
+        return out / "run/checkpoints/last/pretrained_model"
+
+    def rl(self) -> None:
+        """SAC from scratch and BC+SAC at equal env steps, the frontier baseline, the curves."""
+        bc = self.train_bc("O4", self._all_trajectories())
+        sac = self.finetune("sac", ["--from_scratch=true", "--observations=O4"])
+        bc_sac = self.finetune("bc_sac", [f"--policy.path={bc}"])
+        self.evaluate(
+            self.out / "rl" / "eval",
+            [
+                "--policy=frontier",
+                f"--policy.path={bc}",
+                f"--policy.path={sac}",
+                f"--policy.path={bc_sac}",
+            ],
+        )
+        from uav_lerobot.experiments.report import write_learning_curves
+
+        write_learning_curves(
+            {
+                "SAC": self.out / "rl/sac/run/curves.csv",
+                "BC+SAC": self.out / "rl/bc_sac/run/curves.csv",
+            },
+            self.out / "rl" / "learning_curves.png",
+        )
+
+    def _all_trajectories(self) -> int:
+        return len(read_sidecar(self.expert_root))
+
+    # ------------------------------------------------------------------ report
+    def report(self) -> None:
+        """Tables and charts of every finished stage, next to the thesis's figures."""
+        from uav_lerobot.experiments.report import write_report
+
+        p = self.preset
+        write_report(
+            self.out,
+            p.observation_sets,
+            p.ablation_trajectories,
+            p.trajectory_counts,
+            self.bc_run("O4", self._all_trajectories()),
+        )
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``scripts/reproduce.py``."""
+    import draccus
+
+    from uav_lerobot.cli_args import underscore_flags
+
+    cfg = draccus.parse(
+        ReproduceConfig, args=underscore_flags(sys.argv[1:] if argv is None else argv)
+    )
+    repro = Reproduction(cfg)
+    times_file = repro.out / "stage_times.json"
+    times = json.loads(times_file.read_text()) if times_file.exists() else {}
+    for stage in cfg.stage_list:
+        print(f"== stage {stage} ==", flush=True)
+        start = time.perf_counter()
+        try:
+            getattr(repro, stage)()
+        except (RuntimeError, ValueError) as err:
+            print(f"reproduce: stage {stage} failed: {err}", file=sys.stderr)
+            return 1
+        elapsed = time.perf_counter() - start
+        times[stage] = round(times.get(stage, 0.0) + elapsed, 1)  # resumed stages accumulate
+        repro.out.mkdir(parents=True, exist_ok=True)
+        times_file.write_text(json.dumps(times, indent=2) + "\n")
+        print(f"== stage {stage}: {elapsed:.0f} s ==", flush=True)
+    print(f"reproduce: outputs in {repro.out} (report: {repro.out / 'report'})")
+    return 0
