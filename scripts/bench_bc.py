@@ -13,6 +13,16 @@ parallel with workers).
 
 Without ``--dataset-root`` the data-loading part writes a synthetic dataset (random env-like
 observations through the recorder's own ``frame_from_step``) to a temporary directory.
+
+``--slim-copy`` also times the loader on a copy of the dataset without the image features the
+observation set does not read (made by LeRobot's own ``lerobot-edit-dataset --operation.type=
+remove_feature``: for O4 the depth and semantic images, two of the three images decoded per
+frame). ``--train-steps=N`` runs the real ``lerobot-train`` CLI for N steps on the dataset (and
+on the slim copy with ``--slim-copy``) with the documented flags and reports its wall time, its
+CPU time (user + sys of the process and its DataLoader workers) and the 1-minute load average:
+
+    .venv/bin/python scripts/bench_bc.py --dataset-root=DIR --iterations=200 --slim-copy \\
+        --train-steps=2000 --train-workers=2 --train-threads=1 --json=bench.json
 """
 
 from __future__ import annotations
@@ -20,6 +30,11 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
+import resource
+import shutil
+import subprocess
+import sys
 import tempfile
 import time
 from collections.abc import Iterator
@@ -31,12 +46,15 @@ import torch
 from lerobot.configs import FeatureType
 from lerobot_policy_uav.configuration_uav_bc import UAVBCConfig
 from lerobot_policy_uav.modeling_uav_bc import UAVBCPolicy
-from lerobot_policy_uav.observations import dataset_input_features
+from lerobot_policy_uav.observations import dataset_input_features, input_feature_keys
 from lerobot_policy_uav.processor_uav_bc import make_uav_bc_pre_post_processors
 
 from uav_lerobot.data.features import dataset_features, frame_from_step
 
 VELOCITY_KEYS = ("observation.linear_velocity", "observation.angular_velocity")
+BIN = Path(sys.executable).parent
+#: A step line of ``lerobot-train``'s log (``step:100 ... loss:0.123 ... updt_s:0.08 data_s:0.1``).
+STEP_RE = re.compile(r"step:(\d+\S*) .*?loss:([0-9.]+).*?updt_s:([0-9.]+) data_s:([0-9.]+)")
 
 
 def parse_args() -> argparse.Namespace:
@@ -51,6 +69,37 @@ def parse_args() -> argparse.Namespace:
     p.add_argument("--synthetic-frames", type=int, default=1000, help="frames if no dataset")
     p.add_argument("--num-workers", type=int, nargs="+", default=[0, 2])
     p.add_argument("--data-batches", type=int, default=10, help="timed batches per setting")
+    p.add_argument(
+        "--slim-copy",
+        action="store_true",
+        help="also time a copy without the image features the set does not read",
+    )
+    p.add_argument(
+        "--slim-root",
+        type=Path,
+        default=None,
+        help="where the slim copy goes (kept); default: a temporary directory (deleted)",
+    )
+    p.add_argument(
+        "--train-steps",
+        type=int,
+        default=0,
+        help="also run the real lerobot-train for this many steps (0: skip)",
+    )
+    p.add_argument("--train-workers", type=int, default=2, help="lerobot-train --num_workers")
+    p.add_argument(
+        "--train-threads",
+        type=int,
+        default=1,
+        help="OMP_NUM_THREADS of the lerobot-train process (0: leave it unset; torch then "
+        "uses every core, which oversubscribes them next to DataLoader workers)",
+    )
+    p.add_argument(
+        "--train-output",
+        type=Path,
+        default=None,
+        help="lerobot-train output folders go under here (default: a temporary directory)",
+    )
     p.add_argument("--json", type=Path, default=None, help="also write the results here")
     return p.parse_args()
 
@@ -208,12 +257,114 @@ def bench_loading(
     return results
 
 
+def unused_image_features(root: Path, observations: str) -> list[str]:
+    """The image features of the dataset at ``root`` that ``observations`` does not read."""
+    info = json.loads((root / "meta" / "info.json").read_text())
+    used = set(input_feature_keys(observations))
+    return sorted(
+        k
+        for k, f in info["features"].items()
+        if f.get("dtype") in ("image", "video") and k not in used
+    )
+
+
+def make_slim_copy(root: Path, repo_id: str, observations: str, out: Path) -> dict[str, Any]:
+    """Copy the dataset without the image features ``observations`` does not read, with
+    LeRobot's ``lerobot-edit-dataset --operation.type=remove_feature``; timed."""
+    removed = unused_image_features(root, observations)
+    if out.resolve() == root.resolve() or root.resolve().is_relative_to(out.resolve()):
+        raise ValueError(f"--slim-root {out} would overwrite the source dataset {root}")
+    if out.exists():
+        shutil.rmtree(out)
+    cmd = [
+        str(BIN / "lerobot-edit-dataset"),
+        f"--repo_id={repo_id}",
+        f"--root={root}",
+        f"--new_repo_id={repo_id}_{observations}",
+        f"--new_root={out}",
+        "--operation.type=remove_feature",
+        f"--operation.feature_names={json.dumps(removed)}",
+    ]
+    start = time.perf_counter()
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed:\n{(proc.stdout + proc.stderr)[-3000:]}")
+    return {"command": cmd, "removed": removed, "wall_s": time.perf_counter() - start}
+
+
+def _children_cpu_s() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def run_lerobot_train(
+    root: Path, repo_id: str, args: argparse.Namespace, output_dir: Path
+) -> dict[str, Any]:
+    """The real ``lerobot-train`` for ``args.train_steps`` steps (the documented flags): wall
+    time, CPU time (user + sys of it and its workers), load average, first/last logged loss."""
+    if output_dir.exists():
+        shutil.rmtree(output_dir)
+    steps = args.train_steps
+    log_freq = max(1, min(100, steps // 10))
+    cmd = [
+        str(BIN / "lerobot-train"),
+        "--policy.type=uav_bc",
+        f"--policy.observations={args.observations}",
+        f"--dataset.repo_id={repo_id}",
+        f"--dataset.root={root}",
+        "--dataset.use_imagenet_stats=false",
+        f"--batch_size={args.batch_size}",
+        f"--steps={steps}",
+        "--policy.device=cpu",
+        "--policy.push_to_hub=false",
+        "--env_eval_freq=0",
+        "--wandb.enable=false",
+        f"--num_workers={args.train_workers}",
+        f"--log_freq={log_freq}",
+        f"--save_freq={steps}",
+        f"--output_dir={output_dir}",
+    ]
+    env = {**os.environ, "HF_HUB_OFFLINE": "1", "WANDB_MODE": "disabled"}
+    env.pop("OMP_NUM_THREADS", None)
+    if args.train_threads > 0:
+        env["OMP_NUM_THREADS"] = str(args.train_threads)
+    load_before = os.getloadavg()[0]
+    cpu_before = _children_cpu_s()
+    start = time.perf_counter()
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    wall = time.perf_counter() - start
+    cpu = _children_cpu_s() - cpu_before
+    log = proc.stdout + proc.stderr
+    if proc.returncode != 0:
+        raise RuntimeError(f"lerobot-train failed ({proc.returncode}):\n{log[-4000:]}")
+    (output_dir / "lerobot_train.log").write_text(log)
+    lines = STEP_RE.findall(log)
+    return {
+        "command": cmd,
+        "dataset_root": str(root),
+        "steps": steps,
+        "num_workers": args.train_workers,
+        "omp_num_threads": args.train_threads or None,
+        "wall_s": wall,
+        "cpu_s": cpu,
+        "load_average_1min": (load_before, os.getloadavg()[0]),
+        "loss_first_logged": float(lines[0][1]) if lines else None,
+        "loss_last_logged": float(lines[-1][1]) if lines else None,
+        "updt_s_last": float(lines[-1][2]) if lines else None,
+        "data_s_last": float(lines[-1][3]) if lines else None,
+        "log": str(output_dir / "lerobot_train.log"),
+    }
+
+
 def main() -> None:
-    """Run both benchmarks and print a summary (and JSON with ``--json``)."""
+    """Run the benchmarks and print a summary (and JSON with ``--json``)."""
     args = parse_args()
     torch.set_num_threads(args.threads)
     load_before = os.getloadavg()[0]
     updates = bench_updates(args.observations, args.batch_size, args.iterations)
+    slim: dict[str, Any] | None = None
+    slim_loading: list[dict[str, float]] = []
+    trains: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory(prefix="bench_bc_") as tmp:
         root = args.dataset_root
         if root is None:
@@ -222,6 +373,23 @@ def main() -> None:
         loading = bench_loading(
             root, args.repo_id, args.batch_size, args.num_workers, args.data_batches
         )
+        roots = [(root, args.repo_id, "full")]
+        if args.slim_copy:
+            slim_root = args.slim_root or Path(tmp) / f"slim_{args.observations}"
+            slim = make_slim_copy(root, args.repo_id, args.observations, slim_root)
+            slim_loading = bench_loading(
+                slim_root,
+                f"{args.repo_id}_{args.observations}",
+                args.batch_size,
+                args.num_workers,
+                args.data_batches,
+            )
+            roots.append((slim_root, f"{args.repo_id}_{args.observations}", "slim"))
+        if args.train_steps > 0:
+            out_base = args.train_output or Path(tmp) / "train"
+            for ds_root, ds_repo, label in roots:
+                run = run_lerobot_train(ds_root, ds_repo, args, out_base / label)
+                trains.append({"dataset": label, **run})
     load = (load_before, os.getloadavg()[0])
     update_ms = updates["ms_per_iteration"]
     serial = next((r for r in loading if r["num_workers"] == 0), loading[0])
@@ -235,6 +403,9 @@ def main() -> None:
         "updates": updates,
         "loading": loading,
         "estimated_lerobot_train_2000_s_num_workers_0": estimate,
+        "slim_copy": slim,
+        "loading_slim_copy": slim_loading,
+        "lerobot_train": trains,
     }
     print(
         f"uav_bc {args.observations}, batch {args.batch_size}, {args.threads} torch threads, "
@@ -256,6 +427,25 @@ def main() -> None:
             f"({r['frames']} frames)"
         )
     print(f"  lerobot-train estimate, 2000 iterations, num_workers=0: {estimate / 60:.2f} min")
+    if slim is not None:
+        print(
+            f"  slim copy (lerobot-edit-dataset, without {', '.join(slim['removed'])}): "
+            f"{slim['wall_s']:.1f} s"
+        )
+        for r in slim_loading:
+            print(
+                f"  DataLoader on the slim copy, num_workers={r['num_workers']}: "
+                f"{r['ms_per_batch']:.1f} ms/batch"
+            )
+    for t in trains:
+        print(
+            f"  lerobot-train {t['steps']} steps on the {t['dataset']} dataset, "
+            f"--num_workers={t['num_workers']}, OMP_NUM_THREADS={t['omp_num_threads']}: "
+            f"{t['wall_s'] / 60:.2f} min wall, "
+            f"{t['cpu_s'] / 60:.2f} min CPU (user+sys), load {t['load_average_1min'][0]:.1f} -> "
+            f"{t['load_average_1min'][1]:.1f}; loss {t['loss_first_logged']} -> "
+            f"{t['loss_last_logged']}"
+        )
     if args.json:
         args.json.write_text(json.dumps(results, indent=2))
 

@@ -23,6 +23,9 @@ os.environ.update(
     HF_LEROBOT_HOME=os.path.join(_SESSION_DIR, "lerobot_home"),
     HF_ENDPOINT="http://127.0.0.1:9",  # discard port: nothing listens, nothing defaults to the Hub
 )
+# Idle OpenMP threads sleep instead of spinning (as uav-finetune sets it): spinning torch
+# threads and the vector env's worker processes would fight over the 2 cores.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 for _name in ("HF_TOKEN", "HUGGING_FACE_HUB_TOKEN"):
     os.environ.pop(_name, None)
 
@@ -122,3 +125,105 @@ def make_tiny_dataset(tmp_path: Path) -> Callable[..., Path]:
         return root
 
     return make
+
+
+# --- Shared slow fixtures: a real ``uav-record`` dataset and a real ``lerobot-train`` run ----
+# Session-scoped and defined here once, so ``tests/policies/`` and ``tests/envs/`` (lerobot-eval)
+# share one recording and one training run in a full ``pytest tests`` run.
+
+import re
+import subprocess
+import sys
+from dataclasses import dataclass
+
+BIN = Path(sys.executable).parent
+#: Steps of the shared ``lerobot-train`` run (batch 16, log every 5 steps).
+UAV_BC_TRAIN_STEPS = 30
+#: Training-loss lines of ``lerobot-train``'s log (``step:5 smpl:80 ... loss:0.613 ...``).
+LOSS_RE = re.compile(r"step:(\d+) .*? loss:([0-9.]+)")
+
+
+@dataclass(frozen=True)
+class TrainingRun:
+    """A finished ``lerobot-train --policy.type=uav_bc`` run."""
+
+    output_dir: Path
+    pretrained_model: Path
+    steps: int
+    log: str
+
+    def losses(self) -> list[tuple[int, float]]:
+        """``(step, loss)`` of every logged training step."""
+        return [(int(s), float(v)) for s, v in LOSS_RE.findall(self.log)]
+
+
+def run_cli(cmd: list[str], cwd: Path, timeout: float) -> str:
+    """Run a CLI; fail the test with the tail of its output if it exits non-zero."""
+    proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=timeout)
+    log = proc.stdout + proc.stderr
+    assert proc.returncode == 0, f"{' '.join(cmd)} failed:\n{log[-4000:]}"
+    return log
+
+
+@pytest.fixture(scope="session")
+def recorded_tiny_dataset(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Root of a 2-episode frontier-expert dataset of the tiny scene (real ``uav-record``)."""
+    work = tmp_path_factory.mktemp("recorded")
+    root = work / "tiny"
+    run_cli(
+        [
+            str(BIN / "uav-record"),
+            "--expert=frontier",
+            "--scene=tiny",
+            "--episodes=2",
+            "--seed=0",
+            "--progress=false",
+            "--repo-id=local/tiny",
+            f"--root={root}",
+        ],
+        cwd=work,
+        timeout=300,
+    )
+    return root
+
+
+@pytest.fixture(scope="session")
+def uav_bc_training_run(
+    recorded_tiny_dataset: Path, tmp_path_factory: pytest.TempPathFactory
+) -> TrainingRun:
+    """A real ``lerobot-train --policy.type=uav_bc`` run (O4, 30 steps, batch 16) on
+    :func:`recorded_tiny_dataset`, run once per session."""
+    work = tmp_path_factory.mktemp("train")
+    output_dir = work / "out"
+    log = run_cli(
+        [
+            str(BIN / "lerobot-train"),
+            "--policy.type=uav_bc",
+            "--dataset.repo_id=local/tiny",
+            f"--dataset.root={recorded_tiny_dataset}",
+            "--policy.observations=O4",
+            f"--steps={UAV_BC_TRAIN_STEPS}",
+            "--batch_size=16",
+            "--policy.device=cpu",
+            "--policy.push_to_hub=false",
+            "--dataset.use_imagenet_stats=false",
+            f"--output_dir={output_dir}",
+            "--log_freq=5",
+            f"--save_freq={UAV_BC_TRAIN_STEPS}",
+            "--env_eval_freq=0",
+            "--wandb.enable=false",
+            "--num_workers=0",
+        ],
+        cwd=work,
+        timeout=900,
+    )
+    return TrainingRun(
+        output_dir, output_dir / "checkpoints/last/pretrained_model", UAV_BC_TRAIN_STEPS, log
+    )
+
+
+@pytest.fixture(scope="session")
+def trained_uav_bc_checkpoint(uav_bc_training_run: TrainingRun) -> Path:
+    """The ``pretrained_model/`` folder of :func:`uav_bc_training_run` (O4), for
+    ``lerobot-eval --policy.path=...``, ``uav-eval`` and reload tests."""
+    return uav_bc_training_run.pretrained_model

@@ -1,42 +1,29 @@
-"""End to end: the real ``lerobot-eval`` and ``lerobot-train`` on ``--env.type=uav_explore``."""
+"""End to end: the real ``lerobot-eval`` and ``lerobot-train`` on ``--env.type=uav_explore``
+(slow), and the env plugin's downscaled render frames, which ``lerobot-eval`` keeps in memory for
+its videos."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
 import os
 import subprocess
 import sys
 from pathlib import Path
-from types import ModuleType
 
+import av
+import numpy as np
 import pytest
-
-pytestmark = pytest.mark.slow
+from lerobot.envs.factory import make_env
+from lerobot.envs.utils import NEW_ROLLOUT_OPTION
+from lerobot_env_uav import UavExploreEnvConfig
+from lerobot_env_uav.wrappers import downscale_frame
 
 BIN = Path(sys.executable).parent
 CLI_TIMEOUT_S = 400
-POLICY_CONFTEST = Path(__file__).resolve().parents[1] / "policies" / "conftest.py"
-
-
-def _load_policy_fixtures() -> ModuleType:
-    """``tests/policies/conftest.py`` as a module: its fixtures are only visible below
-    ``tests/policies/``, so this module re-exports the ones it uses."""
-    spec = importlib.util.spec_from_file_location("uav_policy_test_fixtures", POLICY_CONFTEST)
-    assert spec is not None and spec.loader is not None, POLICY_CONFTEST
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # its dataclasses resolve annotations through sys.modules
-    spec.loader.exec_module(module)
-    return module
-
-
-_policy_fixtures = _load_policy_fixtures()
-#: A 2-episode frontier-expert dataset of ``tiny`` (real ``uav-record``), and a real
-#: ``lerobot-train --policy.type=uav_bc`` O4 checkpoint trained on it.
-recorded_tiny_dataset = _policy_fixtures.recorded_tiny_dataset
-uav_bc_training_run = _policy_fixtures.uav_bc_training_run
-trained_uav_bc_checkpoint = _policy_fixtures.trained_uav_bc_checkpoint
+# ``recorded_tiny_dataset`` and ``trained_uav_bc_checkpoint`` (a real ``uav-record`` dataset of
+# ``tiny`` and a real ``lerobot-train --policy.type=uav_bc`` O4 checkpoint trained on it) come
+# from ``tests/conftest.py``, session-scoped: the training is shared with ``tests/policies/``.
 
 
 def _run(args: list[str], cwd: Path) -> str:
@@ -50,9 +37,71 @@ def _run(args: list[str], cwd: Path) -> str:
     return output
 
 
-@pytest.mark.parametrize("batch_size", [1, 2], ids=["sync", "async"])
+def _rendered_frames(render_downscale: int, steps: int = 6) -> list[np.ndarray]:
+    """Top-down frames of one ``uav_explore`` sub-env (tiny scene, fixed start 0, fixed
+    actions), rendered the way ``lerobot-eval`` renders them (``vec.envs[i].render()``)."""
+    cfg = UavExploreEnvConfig(scene="tiny", spawn=0, render_downscale=render_downscale)
+    vec = make_env(cfg, n_envs=1)["uav_explore"][0]
+    try:
+        vec.reset(seed=[0], options={NEW_ROLLOUT_OPTION: True})
+        frames = [vec.envs[0].render()]
+        for _ in range(steps):
+            vec.step(np.array([[0.6, 0.3]], np.float32))
+            frames.append(vec.envs[0].render())
+        return frames
+    finally:
+        vec.close()
+
+
+def test_downscale_frame_averages_blocks_and_drops_the_ragged_edge() -> None:
+    frame = np.zeros((5, 7, 3), np.uint8)
+    frame[0, 0] = 255  # one bright pixel in the top-left 2x2 block: mean 63.75 -> 64
+    frame[2:4, 2:4] = (10, 20, 30)  # a uniform block stays exactly as it is
+    small = downscale_frame(frame, 2)
+    assert small.shape == (2, 3, 3) and small.dtype == np.uint8
+    assert small[0, 0].tolist() == [64, 64, 64]
+    assert small[1, 1].tolist() == [10, 20, 30]
+    assert small.sum() == 3 * 64 + 60
+    assert downscale_frame(frame, 1) is frame
+    with pytest.raises(ValueError, match=">= 1"):
+        downscale_frame(frame, 0)
+    with pytest.raises(ValueError, match="smaller than"):
+        downscale_frame(frame, 6)
+
+
+@pytest.mark.parametrize("factor", [2, 4])
+def test_render_downscale_shrinks_the_frames_lerobot_eval_keeps(factor: int) -> None:
+    full = _rendered_frames(1)
+    small = _rendered_frames(factor)
+    height, width, _ = full[0].shape
+    assert len(small) == len(full)
+    for big, frame in zip(full, small, strict=True):
+        assert frame.shape == (height // factor, width // factor, 3)
+        assert frame.dtype == np.uint8
+        np.testing.assert_array_equal(frame, downscale_frame(big, factor))
+    # The memory of a rollout's frames (what lerobot-eval stacks for a video) shrinks factor**2.
+    assert sum(f.nbytes for f in small) * factor**2 <= sum(f.nbytes for f in full)
+    assert not np.array_equal(small[0], small[-1])  # the drone moved: frames are live renders
+
+
+def test_render_downscale_is_validated_and_defaults_to_2() -> None:
+    assert UavExploreEnvConfig().render_downscale == 2
+    with pytest.raises(ValueError, match="render_downscale"):
+        UavExploreEnvConfig(render_downscale=0)
+
+
+def _video_frame_shape(path: Path) -> tuple[int, int]:
+    with av.open(str(path)) as container:
+        stream = container.streams.video[0]
+        return stream.codec_context.height, stream.codec_context.width
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("batch_size", "render_downscale"), [(1, 1), (2, 4)], ids=["sync-full", "async-quarter"]
+)
 def test_lerobot_eval_reports_success_and_videos(
-    trained_uav_bc_checkpoint: Path, tmp_path: Path, batch_size: int
+    trained_uav_bc_checkpoint: Path, tmp_path: Path, batch_size: int, render_downscale: int
 ) -> None:
     out = tmp_path / "eval"
     n_episodes = batch_size
@@ -66,6 +115,7 @@ def test_lerobot_eval_reports_success_and_videos(
             "--env.time_limit_s=10",
             f"--eval.n_episodes={n_episodes}",
             f"--eval.batch_size={batch_size}",
+            f"--env.render_downscale={render_downscale}",
             "--policy.device=cpu",
             f"--output_dir={out}",
         ],
@@ -80,8 +130,13 @@ def test_lerobot_eval_reports_success_and_videos(
     videos = [Path(p) for p in overall["video_paths"]]
     assert len(videos) >= n_episodes
     assert all(p.is_file() and p.stat().st_size > 0 for p in videos)
+    height, width, _ = _rendered_frames(1, steps=0)[0].shape
+    expected = (height // render_downscale, width // render_downscale)
+    expected = tuple(n - n % 2 for n in expected)  # LeRobot's writer crops odd sides (yuv420p)
+    assert all(_video_frame_shape(p) == expected for p in videos)
 
 
+@pytest.mark.slow
 def test_lerobot_train_runs_in_training_eval(recorded_tiny_dataset: Path, tmp_path: Path) -> None:
     out = tmp_path / "train"
     log = _run(

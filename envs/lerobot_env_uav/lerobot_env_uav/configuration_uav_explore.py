@@ -42,6 +42,11 @@ class UavExploreEnvConfig(EnvConfig):
         time_limit_s: episode time limit (s of sim time); ``episode_length`` steps at ``fps``.
         fps: the env's policy rate, 4 Hz (fixed by the simulator).
         render_mode: ``rgb_array`` (LeRobot renders every step for its eval videos).
+        render_downscale: the top-down render frames are shrunk this many times per side
+            (block average; 1 = full size, 2 px per 10 cm cell). ``lerobot-eval`` holds every
+            frame of a rollout's first 10 episodes in memory until the batch ends (6000 frames
+            per 1500 s episode, about 2.1 GB per rendered env on ``test_C`` at full size, twice
+            that while it stacks them): the default 2 divides it by 4, 4 by 16.
     """
 
     scene: str = "test_A"
@@ -51,6 +56,7 @@ class UavExploreEnvConfig(EnvConfig):
     time_limit_s: float = 1500.0
     fps: int = ENV_FPS
     render_mode: str = "rgb_array"
+    render_downscale: int = 2
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)
 
@@ -67,6 +73,8 @@ class UavExploreEnvConfig(EnvConfig):
             raise ValueError(f"fps is fixed at the env's policy rate {ENV_FPS}, got {self.fps}")
         if self.render_mode != "rgb_array":
             raise ValueError(f"render_mode must be 'rgb_array', got {self.render_mode!r}")
+        if self.render_downscale < 1:
+            raise ValueError(f"render_downscale must be >= 1, got {self.render_downscale}")
         keys = self.observation_keys
         self.features = env_features(keys)
         self.features_map = env_features_map(keys)
@@ -120,7 +128,15 @@ class UavExploreEnvConfig(EnvConfig):
         knowing its index for the ``spawn='eval'`` cycle and frozen between LeRobot rollouts."""
         schedule = self.evaluation_schedule()
         fns = [
-            partial(make_sub_env, self.gym_id, self.gym_kwargs, schedule, i, n_envs)
+            partial(
+                make_sub_env,
+                self.gym_id,
+                self.gym_kwargs,
+                schedule,
+                i,
+                n_envs,
+                render_downscale=self.render_downscale,
+            )
             for i in range(n_envs)
         ]
         if use_async_envs and n_envs > 1:

@@ -1,4 +1,5 @@
-"""Sub-env construction for LeRobot's vector envs: task text, evaluation-start cycle, freeze.
+"""Sub-env construction for LeRobot's vector envs: task text, evaluation-start cycle, freeze,
+downscaled render frames.
 
 LeRobot's ``rollout`` resets all sub-envs of a vector env together (with
 ``options={NEW_ROLLOUT_OPTION: True}``), so ``lerobot-eval`` episode ``e`` is episode
@@ -13,6 +14,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 from lerobot.envs.utils import FreezeAfterEpisodeEnd
 
 import uav_lerobot  # noqa: F401  (registers the gym id, also in vector-env worker processes)
@@ -83,17 +85,55 @@ class EvaluationStartCycle(gym.Wrapper):
         )
 
 
+def downscale_frame(frame: np.ndarray, factor: int) -> np.ndarray:
+    """``frame`` (H, W, C) uint8 shrunk ``factor`` times per side by block averaging (rounded),
+    so one-pixel trajectory lines blend in instead of vanishing; edge rows/columns that do not
+    fill a block are dropped. ``factor=1`` returns the frame unchanged."""
+    if factor < 1:
+        raise ValueError(f"the render downscale factor must be >= 1, got {factor}")
+    if factor == 1:
+        return frame
+    h, w = frame.shape[0] // factor, frame.shape[1] // factor
+    if h == 0 or w == 0:
+        raise ValueError(f"a {frame.shape[:2]} frame is smaller than the downscale factor {factor}")
+    blocks = frame[: h * factor, : w * factor].reshape(h, factor, w, factor, -1)
+    total = blocks.sum(axis=(1, 3), dtype=np.uint32)
+    area = factor * factor
+    return ((total + area // 2) // area).astype(np.uint8)
+
+
+class DownscaledRender(gym.Wrapper):
+    """``render()`` returns the env's top-down frame shrunk ``factor`` times per side
+    (:func:`downscale_frame`). ``lerobot-eval`` keeps every rendered frame of a rollout in memory
+    for its videos: a 1500 s episode is 6000 frames, so this divides that memory by
+    ``factor**2``."""
+
+    def __init__(self, env: gym.Env, factor: int) -> None:
+        super().__init__(env)
+        if factor < 1:
+            raise ValueError(f"the render downscale factor must be >= 1, got {factor}")
+        self.factor = factor
+
+    def render(self) -> Any:
+        """The wrapped env's frame, downscaled (``None`` passes through)."""
+        frame = self.env.render()
+        return None if frame is None else downscale_frame(frame, self.factor)
+
+
 def make_sub_env(
     gym_id: str,
     gym_kwargs: dict[str, Any],
     schedule: Sequence[ScheduleEntry],
     env_index: int,
     num_envs: int,
+    render_downscale: int = 1,
 ) -> gym.Env:
-    """One sub-env: ``gym.make(gym_id, **gym_kwargs)`` (with its ``TimeLimit``), cycling through
-    ``schedule`` when it is not empty, with the task text, frozen after each episode until
-    LeRobot's next rollout."""
+    """One sub-env: ``gym.make(gym_id, **gym_kwargs)`` (with its ``TimeLimit``), its render
+    frames downscaled ``render_downscale`` times per side, cycling through ``schedule`` when it
+    is not empty, with the task text, frozen after each episode until LeRobot's next rollout."""
     env = gym.make(gym_id, disable_env_checker=True, **gym_kwargs)
+    if render_downscale != 1:
+        env = DownscaledRender(env, render_downscale)
     if schedule:
         env = EvaluationStartCycle(env, schedule, env_index, num_envs)
     return FreezeAfterEpisodeEnd(TaskText(env))
