@@ -146,10 +146,10 @@ def test_a_nan_loss_stops_the_run_and_keeps_the_last_good_checkpoint(
     class PoisonedAfter(SACUpdater):
         """Feeds NaN rewards once the first checkpoint (400 env steps) exists."""
 
-        def update(self, batch):
+        def update(self, batch, update_actor=True):
             if (tmp_path / "run/checkpoints/000000400").exists():
                 batch = {**batch, "reward": torch.full_like(batch["reward"], float("nan"))}
-            return super().update(batch)
+            return super().update(batch, update_actor)
 
     monkeypatch.setattr(ft, "SACUpdater", PoisonedAfter)
     assert cli.main(_args(tmp_path / "run", **{"eval.freq": 0})) == 3

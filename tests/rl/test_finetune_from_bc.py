@@ -47,6 +47,7 @@ def test_bc_checkpoint_is_fine_tuned_and_evaluated_by_lerobot_eval(
             "--steps=600",
             "--prefill=200",
             "--updates_per_step=0.25",
+            "--critic_warmup_updates=50",
             "--batch_size=32",
             "--buffer_size=4000",
             "--eval.scene=tiny",
@@ -68,7 +69,7 @@ def test_bc_checkpoint_is_fine_tuned_and_evaluated_by_lerobot_eval(
     assert json.loads((sac / "train_config.json").read_text())["policy"]["path"] == str(
         trained_uav_bc_checkpoint
     )
-    # 101 updates at lr 1e-5 move the actor a little, not far, from the BC policy.
+    # 51 actor updates (after 50 critic-only ones) at lr 1e-5 move the actor a little.
     sac_action = load_checkpoint_pilot(sac).act(env, obs)
     assert not np.array_equal(sac_action, bc_action)
     assert np.abs(sac_action - bc_action).max() < 0.2

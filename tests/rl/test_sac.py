@@ -139,3 +139,19 @@ def test_a_nan_loss_stops_before_touching_the_weights(bundle) -> None:
         updater.update(batch)
     for key, value in bundle.policy.state_dict().items():
         assert torch.equal(value, before[key]), key
+
+
+def test_critic_warmup_leaves_actor_and_temperature_alone(bundle) -> None:
+    policy = bundle.policy
+    updater = SACUpdater(
+        policy, SACHyperparameters(actor_lr=1e-2, critic_lr=1e-2, temperature_lr=1e-2)
+    )
+    actor = {k: v.clone() for k, v in policy.actor.state_dict().items()}
+    critic = {k: v.clone() for k, v in policy.critic.state_dict().items()}
+    alpha = policy.log_alpha.item()
+    updater.update(_batch(bundle), update_actor=False)
+    assert all(torch.equal(v, actor[k]) for k, v in policy.actor.state_dict().items())
+    assert policy.log_alpha.item() == alpha
+    assert any(not torch.equal(v, critic[k]) for k, v in policy.critic.state_dict().items())
+    updater.update(_batch(bundle))
+    assert any(not torch.equal(v, actor[k]) for k, v in policy.actor.state_dict().items())

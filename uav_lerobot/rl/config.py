@@ -117,6 +117,9 @@ class FinetuneConfig:
     # Gradient updates per env step (all envs together). 0.02 (one update per 50 env steps) is
     # what fits 1M env steps into 3 hours on a 2-core CPU (scripts/bench_sac.py; docs/sac.md).
     updates_per_step: float = 0.02
+    # First updates that train the critics only (actor and temperature frozen), so a BC actor
+    # does not follow a still-random critic (0: none; used when fine-tuning, not from scratch).
+    critic_warmup_updates: int = 1000
     # Global gradient-norm clip of each optimiser step (0: none).
     grad_clip_norm: float = 0.0
     # Save a checkpoint every this many env steps (and at the end).
@@ -158,8 +161,10 @@ class FinetuneConfig:
         for name, value in positive.items():
             if value <= 0:
                 raise ValueError(f"--{name} must be > 0, got {value}")
-        if self.prefill < 0 or self.updates_per_step < 0:
-            raise ValueError("--prefill and --updates_per_step must be >= 0")
+        if self.prefill < 0 or self.updates_per_step < 0 or self.critic_warmup_updates < 0:
+            raise ValueError(
+                "--prefill, --updates_per_step and --critic_warmup_updates must be >= 0"
+            )
         if not 0.0 < self.offline.ratio < 1.0:
             raise ValueError(f"--offline.ratio must be in (0, 1), got {self.offline.ratio}")
         if not 0.0 < self.tau <= 1.0 or not 0.0 <= self.gamma < 1.0:

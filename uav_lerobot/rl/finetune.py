@@ -6,7 +6,8 @@
    with uniform random actions from scratch.
 4. Loop: act (sample the tanh-Gaussian), step all envs, store the transitions, and run
    ``--updates_per_step`` SAC updates per env step on batches from the buffer (half from the
-   demos with ``--offline.repo_id``). Log, evaluate and checkpoint on their schedules.
+   demos with ``--offline.repo_id``); when fine-tuning, the first ``--critic_warmup_updates``
+   train the critics only. Log, evaluate and checkpoint on their schedules.
 
 A NaN/inf loss stops the run with :class:`~uav_lerobot.rl.sac.NonFiniteLossError` before it
 touches the weights; the last checkpoint on disk stays the last good one.
@@ -262,7 +263,10 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
                 counters["owed_updates"] += n * cfg.updates_per_step
                 while counters["owed_updates"] >= 1.0:
                     batch = _canonical(bundle, _sample(buffer, demos, cfg, rng))
-                    stats.add_update(updater.update(batch))
+                    warmup = (
+                        not cfg.from_scratch and counters["updates"] < cfg.critic_warmup_updates
+                    )
+                    stats.add_update(updater.update(batch, update_actor=not warmup))
                     counters["updates"] += 1
                     counters["owed_updates"] -= 1.0
 

@@ -162,8 +162,10 @@ class SACUpdater:
             torch.nn.utils.clip_grad_norm_(params, self.hp.grad_clip_norm)
         optimizer.step()
 
-    def update(self, batch: Mapping[str, Any]) -> dict[str, float]:
+    def update(self, batch: Mapping[str, Any], update_actor: bool = True) -> dict[str, float]:
         """One SAC update on a canonical batch (see the module docstring); returns its scalars.
+        ``update_actor=False`` steps the critics (and their targets) only: a critic warm-up
+        that keeps a pretrained actor from chasing a still-random critic.
 
         Raises :class:`NonFiniteLossError` before applying a NaN/inf loss."""
         policy, hp = self.policy, self.hp
@@ -183,8 +185,9 @@ class SACUpdater:
         actor, temperature, log_prob = actor_losses(policy, obs, features, hp.target_entropy)
         _check("actor", actor)
         _check("temperature", temperature)
-        self._step(self.actor_optimizer, actor, policy.actor.parameters())
-        self._step(self.temperature_optimizer, temperature, [policy.log_alpha])
+        if update_actor:
+            self._step(self.actor_optimizer, actor, policy.actor.parameters())
+            self._step(self.temperature_optimizer, temperature, [policy.log_alpha])
 
         with torch.no_grad():
             torch._foreach_lerp_(self._target, self._online, hp.tau)
