@@ -20,6 +20,7 @@ few minutes (what the test runs).
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import time
@@ -138,14 +139,22 @@ PRESETS: dict[str, Preset] = {
 }
 
 
+#: Torch threads of each tool: lerobot-train's update must not fight its DataLoader workers
+#: for the 2 cores (0.23 s vs 0.99 s per BC step under load, docs/bc_policy.md).
+TOOL_THREADS = {"lerobot-train": "1", "lerobot-eval": "1"}
+
+
 def run(cmd: Sequence[str], log: Path) -> None:
     """Run a CLI (printed first), its output appended to ``log``; raise if it fails."""
-    print("$ " + " ".join(str(c) for c in cmd), flush=True)
+    threads = TOOL_THREADS.get(Path(cmd[0]).name)
+    env = {**os.environ, "OMP_NUM_THREADS": threads} if threads else None
+    prefix = f"OMP_NUM_THREADS={threads} " if threads else ""
+    print("$ " + prefix + " ".join(str(c) for c in cmd), flush=True)
     log.parent.mkdir(parents=True, exist_ok=True)
     with log.open("a") as f:
-        f.write("$ " + " ".join(str(c) for c in cmd) + "\n")
+        f.write("$ " + prefix + " ".join(str(c) for c in cmd) + "\n")
         f.flush()
-        proc = subprocess.run([str(c) for c in cmd], stdout=f, stderr=subprocess.STDOUT)
+        proc = subprocess.run([str(c) for c in cmd], stdout=f, stderr=subprocess.STDOUT, env=env)
     if proc.returncode != 0:
         tail = log.read_text()[-3000:]
         raise RuntimeError(
