@@ -29,6 +29,12 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 for _name in ("HF_TOKEN", "HUGGING_FACE_HUB_TOKEN"):
     os.environ.pop(_name, None)
 
+# A suite started in the background (``nohup``, ``cmd &`` without job control) inherits an
+# ignored SIGINT, and so would every CLI it starts: the Ctrl-C tests need the default handler.
+import signal
+
+signal.signal(signal.SIGINT, signal.default_int_handler)
+
 # ruff: noqa: E402 - the imports below must follow the environment block
 from collections.abc import Callable, Iterator
 from pathlib import Path
