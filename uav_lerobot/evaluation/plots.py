@@ -192,9 +192,9 @@ def _nice_ticks(lo: float, hi: float, count: int = 5) -> np.ndarray:
 
 
 def _tick_label(v: float) -> str:
-    if v != 0 and (abs(v) >= 1e4 or abs(v) < 1e-2):
-        return f"{v:.0e}" if abs(v) < 1e-2 else f"{v / 1e3:g}k"
-    return f"{v:g}"
+    if abs(v) >= 1e4:
+        return f"{v / 1e3:g}k"
+    return f"{v:.4g}"
 
 
 def line_chart(
