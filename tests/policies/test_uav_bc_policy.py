@@ -127,3 +127,15 @@ def test_reload_reproduces_actions_bit_exactly(
     assert torch.equal(before, after)
     assert config.observations == observations
     assert list(config.input_features) == list(policy.config.input_features)
+
+
+def test_l2_loss_option_is_the_mean_squared_error(make_config) -> None:
+    policy = _policy(make_config, loss="l2")
+    pre, _ = make_uav_bc_pre_post_processors(policy.config, VELOCITY_STATS)
+    batch = pre(_raw_batch())
+    loss, info = policy.forward(batch)
+    predicted = policy.actor.deterministic(batch)
+    torch.testing.assert_close(loss, (predicted - batch["action"]).pow(2).mean())
+    assert set(info) == {"l2_forward", "l2_yaw"}
+    with pytest.raises(ValueError, match="l1 or l2"):
+        make_config(loss="huber")

@@ -57,6 +57,8 @@ class UAVBCConfig(PreTrainedConfig):
     velocity_std_eps: float = 1e-2
     # select_action samples the tanh-Gaussian instead of returning tanh(mean).
     sample_actions: bool = False
+    # BC loss: l1 (the thesis's eq. 5.1; fits a conditional median) or l2 (a conditional mean).
+    loss: str = "l1"
     # Training preset (Adam, no scheduler).
     optimizer_lr: float = 1e-4
     optimizer_weight_decay: float = 0.0
@@ -81,6 +83,8 @@ class UAVBCConfig(PreTrainedConfig):
                 f"--policy.observations={self.observations!r}: use one of "
                 f"{', '.join(OBSERVATION_SETS)}"
             )
+        if self.loss not in ("l1", "l2"):
+            raise ValueError(f"--policy.loss must be l1 or l2, got {self.loss!r}")
         if self.n_obs_steps != 1:
             raise ValueError(
                 f"uav_bc uses one observation step, got n_obs_steps={self.n_obs_steps}"

@@ -16,12 +16,15 @@ ACTION_PAD_KEY = f"{ACTION}_is_pad"
 
 
 def masked_l1_loss(
-    predicted: Tensor, target: Tensor, is_pad: Tensor | None = None
+    predicted: Tensor, target: Tensor, is_pad: Tensor | None = None, kind: str = "l1"
 ) -> tuple[Tensor, Tensor]:
-    """Mean L1 over the action components of the non-padded samples: ``(loss, per-component
-    loss (action_dim,))``. ``is_pad`` is ``(B,)`` or ``(B, 1)`` booleans (LeRobot's
-    ``action_is_pad``); padded samples contribute nothing. All-padded batches give 0."""
-    error = (predicted - target).abs()
+    """Mean L1 (or, with ``kind="l2"``, squared error) over the action components of the
+    non-padded samples: ``(loss, per-component loss (action_dim,))``. ``is_pad`` is ``(B,)`` or
+    ``(B, 1)`` booleans (LeRobot's ``action_is_pad``); padded samples contribute nothing.
+    All-padded batches give 0."""
+    if kind not in ("l1", "l2"):
+        raise ValueError(f"loss kind must be 'l1' or 'l2', got {kind!r}")
+    error = (predicted - target).abs() if kind == "l1" else (predicted - target).pow(2)
     if is_pad is None:
         per_component = error.mean(dim=0)
     else:
@@ -60,12 +63,16 @@ class UAVBCPolicy(PreTrainedPolicy):
         """Nothing to clear: the policy keeps no history and no action queue."""
 
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict[str, float]]:
-        """BC loss: L1 between the deterministic action and ``batch["action"]`` (B, 2), masked
-        by ``action_is_pad`` when present. Logs the per-component L1 (forward, yaw)."""
+        """BC loss: L1 (``config.loss``) between the deterministic action and
+        ``batch["action"]`` (B, 2), masked by ``action_is_pad`` when present. Logs the
+        per-component loss (forward, yaw) as ``l1_forward`` / ``l1_yaw`` (``l2_...``)."""
         predicted = self.actor.deterministic(batch)
-        loss, per_component = masked_l1_loss(predicted, batch[ACTION], batch.get(ACTION_PAD_KEY))
+        loss, per_component = masked_l1_loss(
+            predicted, batch[ACTION], batch.get(ACTION_PAD_KEY), self.config.loss
+        )
         detached = per_component.detach()
-        info = {"l1_forward": detached[0].item(), "l1_yaw": detached[1].item()}
+        kind = self.config.loss
+        info = {f"{kind}_forward": detached[0].item(), f"{kind}_yaw": detached[1].item()}
         return loss, info
 
     @torch.no_grad()
