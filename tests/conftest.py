@@ -138,9 +138,10 @@ def make_tiny_dataset(tmp_path: Path) -> Callable[..., Path]:
 # share one recording and one training run in a full ``pytest tests`` run.
 
 import re
-import subprocess
 import sys
 from dataclasses import dataclass
+
+from uav_lerobot.testing.cli import run_cli
 
 BIN = Path(sys.executable).parent
 #: Steps of the shared ``lerobot-train`` run (batch 16, log every 5 steps).
@@ -161,14 +162,6 @@ class TrainingRun:
     def losses(self) -> list[tuple[int, float]]:
         """``(step, loss)`` of every logged training step."""
         return [(int(s), float(v)) for s, v in LOSS_RE.findall(self.log)]
-
-
-def run_cli(cmd: list[str], cwd: Path, timeout: float) -> str:
-    """Run a CLI; fail the test with the tail of its output if it exits non-zero."""
-    proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=timeout)
-    log = proc.stdout + proc.stderr
-    assert proc.returncode == 0, f"{' '.join(cmd)} failed:\n{log[-4000:]}"
-    return log
 
 
 @pytest.fixture(scope="session")

@@ -7,7 +7,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import subprocess
 import sys
 from pathlib import Path
 
@@ -19,6 +18,8 @@ from lerobot.envs.utils import NEW_ROLLOUT_OPTION
 from lerobot_env_uav import UavExploreEnvConfig
 from lerobot_env_uav.wrappers import downscale_frame
 
+from uav_lerobot.testing.cli import run_cli
+
 BIN = Path(sys.executable).parent
 CLI_TIMEOUT_S = 400
 # ``recorded_tiny_dataset`` and ``trained_uav_bc_checkpoint`` (a real ``uav-record`` dataset of
@@ -29,12 +30,7 @@ CLI_TIMEOUT_S = 400
 def _run(args: list[str], cwd: Path) -> str:
     """Run a CLI of this venv; fail the test with its output tail if it fails."""
     env = {**os.environ, "HF_HUB_OFFLINE": "1", "WANDB_MODE": "disabled"}
-    proc = subprocess.run(
-        args, cwd=cwd, env=env, capture_output=True, text=True, timeout=CLI_TIMEOUT_S
-    )
-    output = proc.stdout + proc.stderr
-    assert proc.returncode == 0, f"{args[0]} failed ({proc.returncode}):\n{output[-6000:]}"
-    return output
+    return run_cli(args, cwd, CLI_TIMEOUT_S, env)
 
 
 def _rendered_frames(render_downscale: int, steps: int = 6) -> list[np.ndarray]:

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
 import sys
 from pathlib import Path
 
@@ -15,16 +14,9 @@ from lerobot.configs import PreTrainedConfig
 
 from uav_lerobot.envs.explore_env import ExploreEnv
 from uav_lerobot.evaluation.checkpoint import load_checkpoint_pilot
+from uav_lerobot.testing.cli import run_cli
 
 BIN = Path(sys.executable).parent
-
-
-def run_cli(cmd: list[str], cwd: Path, timeout: float) -> str:
-    """Run a CLI; fail with the tail of its output if it exits non-zero."""
-    proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=timeout)
-    log = proc.stdout + proc.stderr
-    assert proc.returncode == 0, f"{' '.join(cmd)} failed:\n{log[-4000:]}"
-    return log
 
 
 @pytest.mark.slow
