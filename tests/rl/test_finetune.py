@@ -13,8 +13,8 @@ import torch
 
 from uav_lerobot.rl import cli
 from uav_lerobot.rl.buffer import ReplayBuffer
-from uav_lerobot.rl.checkpoint import last_checkpoint
 from uav_lerobot.rl.evaluate import evaluate
+from uav_lerobot.rl.layout import last_checkpoint
 from uav_lerobot.rl.policy import load_start_policy
 
 OPEN_ROOM = str(Path(__file__).with_name("open_room.yaml"))

@@ -24,28 +24,15 @@ import numpy as np
 import torch
 
 from uav_lerobot.rl.buffer import ReplayBuffer
+from uav_lerobot.rl.layout import (
+    BUFFER_FILE,
+    PRETRAINED,
+    TRAIN_CONFIG,
+    TRAINING_STATE,
+    checkpoints_dir,
+)
 from uav_lerobot.rl.policy import PolicyBundle
 from uav_lerobot.rl.sac import SACUpdater
-
-PRETRAINED = "pretrained_model"  # also spelled out in rl/cli.py, which must not import torch
-TRAINING_STATE = "training_state"
-TRAIN_CONFIG = "train_config.json"
-BUFFER_FILE = "replay_buffer.npz"
-
-
-def checkpoints_dir(output_dir: Path) -> Path:
-    """``OUTPUT/checkpoints``."""
-    return output_dir / "checkpoints"
-
-
-def last_checkpoint(output_dir: Path) -> Path:
-    """``OUTPUT/checkpoints/last`` resolved; ``FileNotFoundError`` when the run has none."""
-    link = checkpoints_dir(output_dir) / "last"
-    if not link.exists():
-        raise FileNotFoundError(
-            f"{link} does not exist: no checkpoint to resume from in {output_dir}"
-        )
-    return link.resolve()
 
 
 def save_checkpoint(

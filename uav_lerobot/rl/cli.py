@@ -17,16 +17,9 @@ import draccus
 
 from uav_lerobot.cli_args import underscore_flags
 from uav_lerobot.rl.config import FinetuneConfig
+from uav_lerobot.rl.layout import PRETRAINED, TRAIN_CONFIG, last_checkpoint
 
 PROG = "uav-finetune"
-PRETRAINED, TRAIN_CONFIG = "pretrained_model", "train_config.json"  # rl.checkpoint's layout
-
-
-def _last_checkpoint(output_dir: Path) -> Path:
-    link = output_dir / "checkpoints" / "last"
-    if not link.exists():
-        raise FileNotFoundError(f"{link} does not exist: no checkpoint to resume from")
-    return link.resolve()
 
 
 def parse_config(argv: Sequence[str]) -> FinetuneConfig:
@@ -37,7 +30,7 @@ def parse_config(argv: Sequence[str]) -> FinetuneConfig:
         out_flags = [a for a in args if a.startswith("--output_dir=")]
         if not out_flags:
             raise ValueError("--resume=true needs --output_dir=DIR (the run to continue)")
-        saved = _last_checkpoint(Path(out_flags[-1].split("=", 1)[1])) / PRETRAINED / TRAIN_CONFIG
+        saved = last_checkpoint(Path(out_flags[-1].split("=", 1)[1])) / PRETRAINED / TRAIN_CONFIG
         return draccus.parse(FinetuneConfig, config_path=saved, args=args, prog=PROG)
     return draccus.parse(FinetuneConfig, args=args, prog=PROG)
 
@@ -63,7 +56,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         result = finetune(cfg)
     except NonFiniteLossError as err:
         try:
-            kept = f"the last good checkpoint is {_last_checkpoint(cfg.output_path)}"
+            kept = f"the last good checkpoint is {last_checkpoint(cfg.output_path)}"
         except FileNotFoundError:
             kept = "no checkpoint had been written yet"
         print(f"{PROG}: error: {err}; {kept}", file=sys.stderr)

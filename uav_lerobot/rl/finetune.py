@@ -31,6 +31,7 @@ from uav_lerobot.rl.buffer import ReplayBuffer
 from uav_lerobot.rl.config import FinetuneConfig
 from uav_lerobot.rl.curves import EVAL_COLUMNS, append_row, write_figure
 from uav_lerobot.rl.evaluate import evaluate
+from uav_lerobot.rl.layout import PRETRAINED, last_checkpoint
 from uav_lerobot.rl.offline import load_demonstrations
 from uav_lerobot.rl.policy import (
     PolicyBundle,
@@ -154,11 +155,11 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
         )
 
     # 1. The policy (and, when resuming, everything else the last checkpoint saved).
-    resume_from = ckpt.last_checkpoint(out) if cfg.resume else None
+    resume_from = last_checkpoint(out) if cfg.resume else None
     layer_norm = cfg.offline.critic_layer_norm and cfg.offline.repo_id is not None
     if resume_from is not None:
         bundle = load_start_policy(
-            resume_from / ckpt.PRETRAINED, cfg.initial_temperature, layer_norm, cfg.policy.device
+            resume_from / PRETRAINED, cfg.initial_temperature, layer_norm, cfg.policy.device
         )
     elif cfg.from_scratch:
         bundle = None  # built after the random prefill, which gives the velocity statistics
@@ -219,6 +220,19 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
     )
     prefill_target = counters["env_steps"] + (cfg.prefill if buffer.size == 0 else 0)
     last_saved: Path | None = resume_from
+
+    def save() -> Path:
+        return ckpt.save_checkpoint(
+            out,
+            counters["env_steps"],
+            bundle,
+            updater,
+            counters,
+            rng,
+            cfg,
+            buffer if cfg.save_buffer else None,
+        )
+
     try:
         while counters["env_steps"] < cfg.steps:
             # 3./4. Act: random during a from-scratch prefill, else a policy sample.
@@ -302,32 +316,14 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
                 counters["next_eval"] += cfg.eval.freq
             if bundle is not None and counters["env_steps"] >= counters["next_save"]:
                 counters["next_save"] += cfg.save_freq
-                last_saved = ckpt.save_checkpoint(
-                    out,
-                    counters["env_steps"],
-                    bundle,
-                    updater,
-                    counters,
-                    rng,
-                    cfg,
-                    buffer if cfg.save_buffer else None,
-                )
+                last_saved = save()
         if bundle is None:
             raise ValueError(
                 f"--steps={cfg.steps} ended inside the random prefill "
                 f"(--prefill={cfg.prefill}): nothing was trained"
             )
         if last_saved is None or last_saved.name != f"{counters['env_steps']:09d}":
-            last_saved = ckpt.save_checkpoint(
-                out,
-                counters["env_steps"],
-                bundle,
-                updater,
-                counters,
-                rng,
-                cfg,
-                buffer if cfg.save_buffer else None,
-            )
+            last_saved = save()
     finally:
         bar.close()
         envs.close()
