@@ -14,13 +14,16 @@ from uav_lerobot.scenes.catalog import TRAIN_SCENES, load_scene
 from uav_lerobot.scenes.schema import Furniture, Rect, Space, Wall, parse_floor_plan
 from uav_lerobot.scenes.spawns import (
     SPAWN_CLEARANCE,
+    TrainingSpawnSampler,
     evaluation_start,
     evaluation_start_indices,
     nearest_obstacle,
     required_distance,
     sample_training_spawn,
+    spawn_area,
     spawn_clearance_mask,
     spawn_clearance_ok,
+    spawn_spaces,
 )
 from uav_lerobot.sim.spec import DEFAULT_DRONE
 
@@ -95,6 +98,30 @@ def test_training_spawns_are_valid_deterministic_and_never_in_corridors() -> Non
             assert -math.pi <= yaw < math.pi
         rooms_hit = {next(s.id for s in plan.rooms if s.rect.contains(x, y)) for x, y, _ in poses}
         assert len(rooms_hit) == sum(s.kind != "corridor" for s in plan.rooms)
+
+
+def _reference_spawn(plan, rng: np.random.Generator) -> tuple[float, float, float]:
+    """The sampler's rule written out plainly: a whole batch checked against every obstacle."""
+    spaces = spawn_spaces(plan)
+    r = spawn_area(plan, spaces[int(rng.integers(len(spaces)))])
+    while True:
+        xy = rng.uniform((r.x0, r.y0), (r.x1, r.y1), size=(32, 2))
+        valid = np.flatnonzero(spawn_clearance_mask(plan, xy))
+        if valid.size:
+            x, y = xy[valid[0]]
+            return (float(x), float(y), float(rng.uniform(-math.pi, math.pi)))
+
+
+@given(seed=st.integers(0, 2**32 - 1), scene=st.sampled_from(["train_1", "test_B", "gen:3"]))
+def test_sampler_equals_checking_every_obstacle(seed: int, scene: str) -> None:
+    # The sampler skips obstacles out of a room's reach and tests candidates a few at a time;
+    # neither may change a single spawn.
+    plan = load_scene(scene)
+    sampler = TrainingSpawnSampler(plan)
+    fast, slow = np.random.default_rng(seed), np.random.default_rng(seed)
+    assert [sampler.sample(fast) for _ in range(20)] == [
+        _reference_spawn(plan, slow) for _ in range(20)
+    ]
 
 
 def test_spawn_errors(tiny) -> None:

@@ -18,7 +18,7 @@ from uav_lerobot.mapping.grid import GridSpec, OccupancyGrid
 from uav_lerobot.scenes.catalog import load_scene
 from uav_lerobot.scenes.mjcf import compile_scene
 from uav_lerobot.scenes.schema import FloorPlan
-from uav_lerobot.scenes.spawns import evaluation_start, sample_training_spawn
+from uav_lerobot.scenes.spawns import TrainingSpawnSampler, evaluation_start
 from uav_lerobot.sim.camera import RayCamera
 from uav_lerobot.sim.spec import CameraSpec, DroneSpec
 from uav_lerobot.sim.world import DroneWorld
@@ -40,6 +40,7 @@ class SceneRuntime:
     grid: OccupancyGrid
     mapper: EgocentricMapper
     room_rects: np.ndarray  # (n_spaces, 4): x0, y0, x1, y1
+    spawns: TrainingSpawnSampler
 
     def room_index(self, x: float, y: float, hint: int = -1) -> int:
         """Index of the space containing ``(x, y)``, or -1 (in a wall or doorway)."""
@@ -52,7 +53,7 @@ class SceneRuntime:
 
     def sample_training_spawn(self, rng: np.random.Generator) -> tuple[float, float, float]:
         """A random training spawn: random room, clear of walls and furniture, random yaw."""
-        return sample_training_spawn(self.plan, rng)
+        return self.spawns.sample(rng)
 
     def evaluation_start(self, index: int) -> tuple[float, float, float]:
         """The scene's fixed evaluation start ``index``."""
@@ -78,6 +79,7 @@ def scene_runtime_factory(
             grid=OccupancyGrid(spec, explorable),
             mapper=EgocentricMapper(spec, size=MAP_SIZE, cell=MAP_CELL),
             room_rects=rects,
+            spawns=TrainingSpawnSampler(plan),
         )
 
     return make

@@ -151,26 +151,29 @@ class EnvGroup:
         self.envs = [ExploreEnv(**env_kwargs) for _ in indices]
         self.table = table
         self.arrays = arrays
-        self._key_slot = {key: k for k, key in enumerate(table.info_keys)}
+        self._obs_columns = {key: arrays[f"obs/{key}"] for key in table.obs_keys}
+        self._info_columns = {
+            key: (arrays[f"info/{key}"], k) for k, key in enumerate(table.info_keys)
+        }
         self._reported: list[dict[str, Any]] = [{} for _ in indices]
 
     def _write(
         self, k: int, obs: dict[str, np.ndarray], info: dict[str, Any]
     ) -> dict[str, Any] | None:
         """Write env ``k``'s observation and numeric infos; return its other infos if changed."""
-        i, arrays = self.indices[k], self.arrays
+        i, columns = self.indices[k], self._info_columns
         for key, value in obs.items():
-            arrays[f"obs/{key}"][i] = value
-        present = arrays["info_present"][i]
+            self._obs_columns[key][i] = value
+        present = self.arrays["info_present"][i]
         present[:] = False
         extra = {}
         for key, value in info.items():
-            slot = self._key_slot.get(key)
-            if slot is None:
+            column = columns.get(key)
+            if column is None:
                 extra[key] = value
             else:
-                arrays[f"info/{key}"][i] = value
-                present[slot] = True
+                column[0][i] = value
+                present[column[1]] = True
         last = self._reported[k]
         unchanged = extra.keys() == last.keys() and all(
             type(v) in (str, *_SCALARS) and type(last[key]) is type(v) and last[key] == v
@@ -343,6 +346,7 @@ class BatchedVectorEnv(VectorEnv):
         probe.close()
         self._closed = False
         self._extras: list[dict[str, Any]] = [{} for _ in range(num_envs)]
+        self._stacked_extras: dict[str, Any] | None = None  # _stack_infos(_extras), cached
         groups = _split(num_envs, num_workers + 1)
         self._arrays, self._blocks = self._table.allocate(num_envs, shared=len(groups) > 1)
         self._local = EnvGroup(groups[0], self.env_kwargs, self._table, self._arrays)
@@ -384,13 +388,15 @@ class BatchedVectorEnv(VectorEnv):
             mask = present[:, slot].copy()
             if mask.any():
                 infos[key], infos[f"_{key}"] = self._arrays[f"info/{key}"].copy(), mask
-        if any(self._extras):
-            infos.update(_stack_infos(self._extras))
+        if self._stacked_extras is None:
+            self._stacked_extras = _stack_infos(self._extras) if any(self._extras) else {}
+        infos.update({key: value.copy() for key, value in self._stacked_extras.items()})
         return infos
 
     def _apply(self, changed: list[tuple[int, dict]]) -> None:
         for i, extra in changed:
             self._extras[i] = extra
+            self._stacked_extras = None
 
     def _worker_words(self, w: int) -> np.ndarray:
         return self._control[1 + 3 * w : 4 + 3 * w]

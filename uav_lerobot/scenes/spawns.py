@@ -124,29 +124,97 @@ def spawn_area(plan: FloorPlan, space: Space, clearance: float = SPAWN_CLEARANCE
     return Rect(r.x0 + m, r.y0 + m, r.x1 - m, r.y1 - m)
 
 
-def sample_training_spawn(plan: FloorPlan, rng: np.random.Generator) -> tuple[float, float, float]:
-    """A random training spawn ``(x, y, yaw)``: a uniformly chosen room (never a corridor), a
-    uniformly random valid position wholly inside it (:func:`spawn_area` and
-    :func:`spawn_clearance_ok`) and a yaw uniform in [-pi, pi).
+@dataclass(frozen=True)
+class _SpawnRoom:
+    """One spawn space: its spawn area and the obstacles that can be too close to it."""
 
-    Deterministic for a seeded ``rng``. Raises ``ValueError`` when the plan has no room or the
-    chosen room has no valid position.
+    space: Space
+    area: Rect | None
+    nearby: _Obstacles | None  # None: nothing standing within reach of the area
+
+
+class TrainingSpawnSampler:
+    """Random training spawns of one plan, with each room's spawn area and nearby obstacles
+    precomputed (an env holds one; :func:`sample_training_spawn` is the one-off form).
+
+    Exact: an obstacle is left out of a room's check only when its bounding circle is farther
+    than :func:`required_distance` from the room's whole spawn area, so it could never reject a
+    candidate. Candidates are tested a few at a time, first to last, and the first clear one is
+    taken, as a whole-batch test would; the random draws are the same either way.
     """
-    spaces = spawn_spaces(plan)
-    if not spaces:
-        raise ValueError(f"scene '{plan.name}' has no room or open space to spawn in")
-    space = spaces[int(rng.integers(len(spaces)))]
-    r = spawn_area(plan, space)
-    for _ in range(_MAX_BATCHES if r is not None else 0):
-        xy = rng.uniform((r.x0, r.y0), (r.x1, r.y1), size=(_BATCH, 2))
-        valid = np.flatnonzero(spawn_clearance_mask(plan, xy))
-        if valid.size:
-            x, y = xy[valid[0]]
-            return (float(x), float(y), float(rng.uniform(-math.pi, math.pi)))
-    raise ValueError(
-        f"scene '{plan.name}': room '{space.id}' has no valid spawn area (every position is "
-        f"closer than {required_distance():.2f} m to a wall or furniture)"
-    )
+
+    _FIRST = 4  # candidates tested before the rest of the batch (most rooms accept the first)
+
+    def __init__(self, plan: FloorPlan) -> None:
+        self.plan = plan
+        obstacles = _obstacles(plan)
+        reach = required_distance()
+        self._rooms: list[_SpawnRoom] = []
+        for space in spawn_spaces(plan):
+            area = spawn_area(plan, space)
+            nearby = None
+            if area is not None and obstacles.names:
+                lo, hi = np.array([area.x0, area.y0]), np.array([area.x1, area.y1])
+                gap = np.linalg.norm(
+                    np.maximum(np.maximum(lo - obstacles.center, 0.0), obstacles.center - hi),
+                    axis=1,
+                )
+                keep = np.flatnonzero(gap - np.linalg.norm(obstacles.half, axis=1) < reach + 0.01)
+                if keep.size:
+                    nearby = _Obstacles(
+                        names=tuple(obstacles.names[i] for i in keep),
+                        center=obstacles.center[keep],
+                        half=obstacles.half[keep],
+                        cos=obstacles.cos[keep],
+                        sin=obstacles.sin[keep],
+                        spaces=obstacles.spaces,
+                    )
+            self._rooms.append(_SpawnRoom(space, area, nearby))
+        self._min_distance = reach - _EPS
+
+    def _first_clear(self, room: _SpawnRoom, xy: np.ndarray) -> int:
+        """Index of the first candidate of ``xy`` clear of every obstacle, or -1."""
+        if room.nearby is None:
+            return 0
+        for chunk in (slice(0, self._FIRST), slice(self._FIRST, None)):
+            dist, _ = room.nearby.distance(xy[chunk])
+            valid = np.flatnonzero(dist >= self._min_distance)
+            if valid.size:
+                return int(valid[0]) + (chunk.start or 0)
+        return -1
+
+    def sample(self, rng: np.random.Generator) -> tuple[float, float, float]:
+        """A random training spawn ``(x, y, yaw)``: a uniformly chosen room (never a corridor),
+        a uniformly random valid position wholly inside it (:func:`spawn_area` and
+        :func:`spawn_clearance_ok`) and a yaw uniform in [-pi, pi).
+
+        Deterministic for a seeded ``rng``. Raises ``ValueError`` when the plan has no room or
+        the chosen room has no valid position.
+        """
+        if not self._rooms:
+            raise ValueError(f"scene '{self.plan.name}' has no room or open space to spawn in")
+        room = self._rooms[int(rng.integers(len(self._rooms)))]
+        r = room.area
+        for _ in range(_MAX_BATCHES if r is not None else 0):
+            xy = rng.uniform((r.x0, r.y0), (r.x1, r.y1), size=(_BATCH, 2))
+            first = self._first_clear(room, xy)
+            if first >= 0:
+                x, y = xy[first]
+                return (float(x), float(y), float(rng.uniform(-math.pi, math.pi)))
+        raise ValueError(
+            f"scene '{self.plan.name}': room '{room.space.id}' has no valid spawn area (every "
+            f"position is closer than {required_distance():.2f} m to a wall or furniture)"
+        )
+
+
+@lru_cache(maxsize=64)
+def _sampler(plan: FloorPlan) -> TrainingSpawnSampler:
+    return TrainingSpawnSampler(plan)
+
+
+def sample_training_spawn(plan: FloorPlan, rng: np.random.Generator) -> tuple[float, float, float]:
+    """A random training spawn of ``plan`` (see :meth:`TrainingSpawnSampler.sample`)."""
+    return _sampler(plan).sample(rng)
 
 
 def evaluation_start(plan: FloorPlan, index: int) -> tuple[float, float, float]:
