@@ -85,8 +85,9 @@ def sb3_updates_per_s(buffer: ReplayBuffer, batch_size: int, updates: int) -> fl
 
         def __init__(self, observation_space: gym.spaces.Dict) -> None:
             super().__init__(observation_space, features_dim=spec.feature_dim + 64 + 6 * 64)
-            self.map = ConvNeXtEncoder(4, spec.feature_dim, spec.encoder_dims,
-                                       spec.encoder_depths, spec.stem_stride)
+            self.map = ConvNeXtEncoder(
+                4, spec.feature_dim, spec.encoder_dims, spec.encoder_depths, spec.stem_stride
+            )
 
         def forward(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
             occupancy = torch.nn.functional.one_hot(obs["occupancy"].long(), 4)
@@ -146,27 +147,35 @@ def main() -> None:
     args = p.parse_args()
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
-    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, python "
-          f"{platform.python_version()}, torch {torch.__version__}, {args.threads} torch threads")
+    print(
+        f"machine: {platform.machine()}, {os.cpu_count()} cores, python "
+        f"{platform.python_version()}, torch {torch.__version__}, {args.threads} torch threads"
+    )
 
     bundle = new_policy("O4", 0.01, critic_layer_norm=False, network={})
     venv = BatchedVectorEnv(args.num_envs, {"scene": SCENE, "observations": "O4"}, 1, 0.0005)
     buffer = ReplayBuffer(args.collect_steps * 2, venv.single_observation_space, 2, args.num_envs)
     env_rate = collect(venv, bundle, buffer, args.collect_steps)
     venv.close()
-    print(f"collection ({args.num_envs} envs, this process + 1 worker, policy sampling): "
-          f"{env_rate:.0f} env steps/s")
+    print(
+        f"collection ({args.num_envs} envs, this process + 1 worker, policy sampling): "
+        f"{env_rate:.0f} env steps/s"
+    )
 
     ours = ours_updates_per_s(bundle, buffer, args.batch_size, args.updates)
     sb3 = sb3_updates_per_s(buffer, args.batch_size, args.updates)
-    print(f"updates at batch {args.batch_size}: uav-finetune {ours:.2f}/s, "
-          f"SB3 SAC {sb3:.2f}/s = {ours / sb3:.2f}x SB3 (target >= 1.5x)")
+    print(
+        f"updates at batch {args.batch_size}: uav-finetune {ours:.2f}/s, "
+        f"SB3 SAC {sb3:.2f}/s = {ours / sb3:.2f}x SB3 (target >= 1.5x)"
+    )
 
     utd = FinetuneConfig(from_scratch=True).updates_per_step
     hours = (1e6 / env_rate + 1e6 * utd / ours) / 3600
     fit = max((3 * 3600 - 1e6 / env_rate) * ours / 1e6, 0.0)
-    print(f"1M env steps at updates_per_step={utd:g} ({int(1e6 * utd)} updates): "
-          f"{hours:.1f} h projected (target <= 3 h); the largest ratio that fits 3 h: {fit:.3f}")
+    print(
+        f"1M env steps at updates_per_step={utd:g} ({int(1e6 * utd)} updates): "
+        f"{hours:.1f} h projected (target <= 3 h); the largest ratio that fits 3 h: {fit:.3f}"
+    )
 
 
 if __name__ == "__main__":

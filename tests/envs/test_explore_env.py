@@ -26,11 +26,22 @@ def test_check_env_passes(observations: str, controller: str) -> None:
 
 def test_observation_sets_wire_the_thesis_keys() -> None:
     assert OBSERVATION_SETS["O1"] == ("occupancy", "depth_line")
-    assert set(OBSERVATION_SETS["O2"]) == {"occupancy", "depth_line", "linear_velocity", "angular_velocity"}
+    assert set(OBSERVATION_SETS["O2"]) == {
+        "occupancy",
+        "depth_line",
+        "linear_velocity",
+        "angular_velocity",
+    }
     assert set(OBSERVATION_SETS["O3"]) == {"occupancy", "depth_line", "semantic"}
     assert set(OBSERVATION_SETS["O4"]) == {"occupancy", "depth_line", "semantic_line"}
-    assert set(OBSERVATION_SETS["O5"]) == set(OBSERVATION_SETS["O3"]) | {"linear_velocity", "angular_velocity"}
-    assert set(OBSERVATION_SETS["O6"]) == set(OBSERVATION_SETS["O4"]) | {"linear_velocity", "angular_velocity"}
+    assert set(OBSERVATION_SETS["O5"]) == set(OBSERVATION_SETS["O3"]) | {
+        "linear_velocity",
+        "angular_velocity",
+    }
+    assert set(OBSERVATION_SETS["O6"]) == set(OBSERVATION_SETS["O4"]) | {
+        "linear_velocity",
+        "angular_velocity",
+    }
     for name, keys in OBSERVATION_SETS.items():
         env = ExploreEnv(scene="tiny", observations=name)
         obs, _ = env.reset(seed=0)
@@ -55,7 +66,10 @@ def test_observation_shapes_and_ranges() -> None:
     assert obs["occupancy"].shape == (64, 64) and obs["occupancy"].dtype == np.uint8
     assert obs["depth"].shape == (48, 64) and obs["depth"].dtype == np.float32
     assert obs["semantic"].shape == (48, 64) and obs["semantic"].max() <= 5
-    assert obs["depth_line"].shape == (64,) and 0 < obs["depth_line"].min() <= obs["depth_line"].max() <= 4.0
+    assert (
+        obs["depth_line"].shape == (64,)
+        and 0 < obs["depth_line"].min() <= obs["depth_line"].max() <= 4.0
+    )
     assert obs["semantic_line"].shape == (64,)
     assert obs["linear_velocity"].shape == (3,) and obs["angular_velocity"].shape == (3,)
     # The drone sits at the centre of its egocentric map (class 0 = agent).

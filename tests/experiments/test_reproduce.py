@@ -50,8 +50,16 @@ def test_quick_reproduction_runs_every_stage_then_skips_them(tmp_path: Path, cap
     report = (out / "report" / "report.md").read_text()
     for heading in ("## Ablation", "## Trajectories", "## RL", "## Stage wall times"):
         assert heading in report
-    for row in ("| O1 | tiny |", "| O4 | tiny |", "| 1 | tiny |", "| 2 | tiny |",
-                "| frontier | tiny |", "| BC | tiny |", "| SAC | tiny |", "| BC+SAC | tiny |"):
+    for row in (
+        "| O1 | tiny |",
+        "| O4 | tiny |",
+        "| 1 | tiny |",
+        "| 2 | tiny |",
+        "| frontier | tiny |",
+        "| BC | tiny |",
+        "| SAC | tiny |",
+        "| BC+SAC | tiny |",
+    ):
         assert row in report, row
     for png in ("ablation_coverage.png", "trajectories_coverage.png", "rl_coverage.png"):
         assert (out / "report" / png).stat().st_size > 5_000

@@ -206,7 +206,9 @@ class ExploreEnv(gym.Env):
         rt = self.runtime
         if isinstance(spawn, str):
             if spawn != "train":
-                raise ValueError(f"spawn must be 'train', a start index or (x, y, yaw); got {spawn!r}")
+                raise ValueError(
+                    f"spawn must be 'train', a start index or (x, y, yaw); got {spawn!r}"
+                )
             return rt.sample_training_spawn(self.np_random)
         if isinstance(spawn, int | np.integer):
             return rt.evaluation_start(int(spawn))
@@ -310,4 +312,3 @@ class ExploreEnv(gym.Env):
             return self._last_image
         x, y, z, yaw = rt.world.pose
         return rt.camera.cast_image(rt.world.data, x, y, z, yaw)
-

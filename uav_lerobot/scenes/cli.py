@@ -104,7 +104,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{PROG}: unknown command '{command}'\n\n{_usage()}", file=sys.stderr)
         return 2
     config_class, run = COMMANDS[command]
-    cfg = draccus.parse(config_class=config_class, args=underscore_flags(rest), prog=f"{PROG} {command}")
+    cfg = draccus.parse(
+        config_class=config_class, args=underscore_flags(rest), prog=f"{PROG} {command}"
+    )
     try:
         return run(cfg)
     except ValueError as exc:  # unknown scene names and invalid floor-plan files

@@ -210,7 +210,14 @@ def scene_boxes(plan: FloorPlan) -> list[Box]:
             ext_lo = t / 2 if any(abs(lo - iv[0]) < _EPS for iv in intervals) else 0.0
             ext_hi = t / 2 if any(abs(hi - iv[1]) < _EPS for iv in intervals) else 0.0
             box = _wall_box(
-                f"wall_{axis}{line:g}_{k}", axis, line, lo - ext_lo, hi + ext_hi, 0.0, h, t,
+                f"wall_{axis}{line:g}_{k}",
+                axis,
+                line,
+                lo - ext_lo,
+                hi + ext_hi,
+                0.0,
+                h,
+                t,
                 SemanticClass.WALL,
             )
             boxes.append(box)
@@ -226,21 +233,42 @@ def scene_boxes(plan: FloorPlan) -> list[Box]:
         ):
             boxes.append(
                 _wall_box(
-                    f"door_{door.id}_jamb_{side}", place.axis, place.line, lo, hi, 0.0, dh,
-                    frame_t, SemanticClass.DOOR,
+                    f"door_{door.id}_jamb_{side}",
+                    place.axis,
+                    place.line,
+                    lo,
+                    hi,
+                    0.0,
+                    dh,
+                    frame_t,
+                    SemanticClass.DOOR,
                 )
             )
         lo, hi = place.along - half_open - JAMB_WIDTH, place.along + half_open + JAMB_WIDTH
         boxes.append(
             _wall_box(
-                f"door_{door.id}_head", place.axis, place.line, lo, hi, dh, head_top, frame_t,
+                f"door_{door.id}_head",
+                place.axis,
+                place.line,
+                lo,
+                hi,
+                dh,
+                head_top,
+                frame_t,
                 SemanticClass.DOOR,
             )
         )
         if head_top < h - _EPS:
             boxes.append(
                 _wall_box(
-                    f"door_{door.id}_above", place.axis, place.line, lo, hi, head_top, h, t,
+                    f"door_{door.id}_above",
+                    place.axis,
+                    place.line,
+                    lo,
+                    hi,
+                    head_top,
+                    h,
+                    t,
                     SemanticClass.WALL,
                 )
             )

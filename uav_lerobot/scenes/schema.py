@@ -329,8 +329,10 @@ def parse_floor_plan(data: Any, source: str = "<memory>") -> FloorPlan:
         ident = r.ident(m, f"doors[{i}]")
         el = f"door '{ident}'"
         pair = r.field(m, "rooms", el)
-        if not isinstance(pair, list | tuple) or len(pair) != 2 or not all(
-            isinstance(p, str) for p in pair
+        if (
+            not isinstance(pair, list | tuple)
+            or len(pair) != 2
+            or not all(isinstance(p, str) for p in pair)
         ):
             raise r.fail(el, f"'rooms' must list the two room ids it connects, got {pair!r}")
         doors.append(
