@@ -266,3 +266,45 @@ def test_frontier_episode(tmp_path: Path) -> None:
     )
     ds = load(root)
     assert ds.num_episodes == 1 and len(ds) == prov["steps"] and prov["final_coverage"] > 0
+
+
+def test_dagger_options_are_checked(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    base = [*SHORT, "--repo-id=local/cli", f"--root={tmp_path / 'ds'}", "--time-limit-s=1"]
+    assert main([*base, "--beta=0.5"]) == 2
+    assert "--beta applies to DAgger only" in capsys.readouterr().err
+    assert main([*base, f"--learner-path={tmp_path / 'missing'}"]) == 2
+    assert f"learner {tmp_path / 'missing'}" in capsys.readouterr().err
+    assert main([*base, "--learner-path=x", "--expert=keyboard"]) == 2
+    assert "needs a scripted expert" in capsys.readouterr().err
+    assert main([*base, "--learner-path=x", "--beta=2"]) == 2
+    assert "beta must be in [0, 1]" in capsys.readouterr().err
+    assert not (tmp_path / "ds").exists()
+
+
+@pytest.mark.slow
+def test_dagger_records_with_a_trained_checkpoint(
+    trained_uav_bc_checkpoint: Path, tmp_path: Path
+) -> None:
+    root = tmp_path / "ds"
+    args = [
+        "--expert=frontier",
+        "--scene=tiny",
+        "--repo-id=local/cli",
+        f"--root={root}",
+        "--seed=0",
+        "--episodes=2",
+        "--time-limit-s=5",
+        f"--learner-path={trained_uav_bc_checkpoint}",
+        "--beta=0.25",
+        "--progress=false",
+    ]
+    assert main(args) == 0
+    provs = episode_provenance(root)
+    assert [p["seed"] for p in provs] == [0, 1]
+    for p in provs:
+        assert (p["pilot"], p["expert"], p["beta"]) == ("dagger_frontier", "frontier", 0.25)
+        assert p["learner"] == str(trained_uav_bc_checkpoint)
+        assert 0 < p["learner_steps"] <= p["steps"]
+    assert main([*args, "--resume=true", "--episodes=3"]) == 0  # same learner: seed 2 only
+    assert seeds(root) == [0, 1, 2]
+    assert load(root).num_episodes == 3

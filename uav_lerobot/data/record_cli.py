@@ -52,8 +52,12 @@ class RecordConfig:
     with --seed, episode i uses seed+i and a resumed run skips seeds already recorded, so the
     same command completes an interrupted run. Teleop pilots: SAVE keeps the episode, DISCARD
     drops it, QUIT drops it and stops. Dashes work too (--repo-id = --repo_id).
+    With --learner-path, the checkpoint flies and the expert only labels (DAgger; --beta mixes in
+    the expert's own actions).
     Examples: uav-record --expert=frontier --scene=train_1 --episodes=10 --repo-id=local/uav_expert
     ; uav-record --recipe=datasets/thesis_expert.yaml --repo-id=local/thesis_expert
+    ; uav-record --recipe=datasets/thesis_expert.yaml --learner-path=outputs/train/uav_bc/
+    checkpoints/last/pretrained_model --time-limit-s=300 --repo-id=local/uav_dagger
     """
 
     # Pilot: frontier | frontier_challenging | reactive (scripted) | gamepad | keyboard (human).
@@ -85,6 +89,11 @@ class RecordConfig:
     recipe: str | None = None
     # Show a progress bar per episode.
     progress: bool = True
+    # DAgger: a LeRobot checkpoint (uav_bc / uav_sac pretrained_model/) that flies while the
+    # scripted --expert labels every state it visits; the recorded actions are the expert's.
+    learner_path: str | None = None
+    # DAgger: probability that a step flies the expert's action instead of the learner's.
+    beta: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -213,7 +222,13 @@ def entries_from_config(cfg: RecordConfig) -> tuple[RecipeEntry, ...]:
 
 
 def _entry_key(rec: dict[str, Any]) -> tuple[Any, ...]:
-    return (rec.get("scene"), rec.get("expert"), rec.get("mode"), rec.get("controller"))
+    return (
+        rec.get("scene"),
+        rec.get("expert"),
+        rec.get("mode"),
+        rec.get("controller"),
+        rec.get("learner"),
+    )
 
 
 def _seeds(entry: RecipeEntry, recorded: set[int]) -> Iterator[int]:
@@ -230,19 +245,52 @@ def _seeds(entry: RecipeEntry, recorded: set[int]) -> Iterator[int]:
         seed += 1
 
 
+@dataclass(frozen=True)
+class Learner:
+    """DAgger: the checkpoint that flies while the expert labels, and the expert's share."""
+
+    path: str
+    beta: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.beta <= 1.0:
+            raise RecorderError(f"beta must be in [0, 1], got {self.beta}")
+
+    def load(self) -> Pilot:
+        """The checkpoint as a pilot (``RecorderError`` when it cannot be loaded)."""
+        from uav_lerobot.evaluation.checkpoint import load_checkpoint_pilot
+
+        try:
+            return load_checkpoint_pilot(self.path)
+        except (OSError, ValueError) as err:
+            raise RecorderError(f"learner {self.path}: {err}") from err
+
+
+def _dagger(expert: Pilot, learner: Pilot, beta: float, seed: int) -> Pilot:
+    from uav_lerobot.experts.dagger import DAggerPilot
+
+    return DAggerPilot(expert, learner, beta, seed)
+
+
 def record_entries(
     entries: Sequence[RecipeEntry],
     recorder: DatasetRecorder,
     task: str = DEFAULT_TASK,
     progress: bool = True,
+    learner: Learner | None = None,
 ) -> list[EpisodeOutcome]:
     """Record every entry into ``recorder``'s dataset; stops early when a pilot quits.
 
     Seeded entries skip seeds the dataset already holds for the same scene, expert, mode and
-    controller, and count them towards ``episodes``, so a rerun completes an interrupted one.
+    controller (and learner), and count them towards ``episodes``, so a rerun completes an
+    interrupted one. With ``learner``, its checkpoint flies and each entry's (scripted) expert
+    labels the states (DAgger).
     """
     from uav_lerobot.envs.explore_env import ExploreEnv
 
+    if learner is not None and any(e.expert in TELEOP_EXPERTS for e in entries):
+        raise RecorderError("DAgger (--learner-path) needs a scripted expert to label states")
+    learner_pilot = learner.load() if learner is not None else None
     outcomes: list[EpisodeOutcome] = []
     for entry in entries:
         prov = {
@@ -254,6 +302,8 @@ def record_entries(
             "spawn_spec": entry.spawn,
             "time_limit_s": entry.time_limit_s,
         }
+        if learner is not None:
+            prov |= {"learner": learner.path, "beta": learner.beta}
         recorded = {
             int(r["seed"])
             for r in recorder.provenance.values()
@@ -282,6 +332,8 @@ def record_entries(
             while done < entry.episodes:
                 seed = next(seeds)
                 episode_pilot = pilot or make_pilot(entry.expert, entry.mode, seed)
+                if learner_pilot is not None:
+                    episode_pilot = _dagger(episode_pilot, learner_pilot, learner.beta, seed)
                 if not episode_pilot.wait_for_start():
                     return outcomes
                 try:
@@ -313,7 +365,10 @@ def run(cfg: RecordConfig) -> list[EpisodeOutcome]:
     """Record what ``cfg`` asks for (see :class:`RecordConfig`)."""
     entries = entries_from_config(cfg)
     with DatasetRecorder(cfg.repo_id, cfg.root, resume=cfg.resume) as recorder:
-        outcomes = record_entries(entries, recorder, cfg.task, cfg.progress)
+        if cfg.beta and not cfg.learner_path:
+            raise RecorderError("--beta applies to DAgger only: give --learner-path too")
+        learner = Learner(cfg.learner_path, cfg.beta) if cfg.learner_path else None
+        outcomes = record_entries(entries, recorder, cfg.task, cfg.progress, learner)
         logger.info(
             "%s: %d episodes saved in this run, %d in the dataset at %s",
             cfg.repo_id,

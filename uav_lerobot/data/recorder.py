@@ -384,7 +384,8 @@ def record_episode(
 
     The env is reset with ``seed``; ``provenance`` (scene, expert, mode, controller,
     augmentation...) is completed with the seed and the spawn pose, written into the task
-    string and the sidecar. The pilot's SAVE keeps the episode, DISCARD drops it, QUIT drops
+    string and the sidecar. The recorded action is the pilot's ``label`` when it has one (a
+    DAgger pilot flies one policy and labels with the expert), else the flown action. The pilot's SAVE keeps the episode, DISCARD drops it, QUIT drops
     it (the caller stops); an episode that terminates or is truncated is saved. Real-time pilots
     are paced to the env's policy rate (4 Hz).
     """
@@ -410,6 +411,8 @@ def record_episode(
         while not end:
             tick = time.monotonic()
             action = np.asarray(pilot.act(env, obs), dtype=np.float32)
+            label = getattr(pilot, "label", None)  # DAgger: the expert's action, not the flown
+            recorded = action if label is None else np.asarray(label, dtype=np.float32)
             next_obs, reward, terminated, truncated, next_info = env.step(action)
             control = pilot.control()
             steps += 1
@@ -423,7 +426,7 @@ def record_episode(
                 end = "truncated" if truncated else "saved"
             frame = frame_from_step(
                 obs,
-                action,
+                recorded,
                 reward,
                 done=bool(end),
                 success=bool(next_info["is_success"]),
@@ -454,6 +457,7 @@ def record_episode(
         "collided": bool(next_info["collided"]),
         "rooms_entered": int(next_info["rooms_entered"]),
         "pilot": getattr(pilot, "kind", type(pilot).__name__),
+        **({"learner_steps": pilot.learner_steps} if hasattr(pilot, "learner_steps") else {}),
         "started_at": started.isoformat(timespec="seconds"),
         "versions": _versions(),
     }

@@ -6,7 +6,7 @@ The recorder (``uav-record``) drives every pilot the same way::
         obs, info = env.reset(...)
         pilot.reset(env)
         while True:
-            action = pilot.act(env, obs)
+            action = pilot.act(env, obs)   # recorded: pilot.label if it has one (DAgger)
             obs, reward, terminated, truncated, info = env.step(action)
             control = pilot.control()      # teleop keys; scripted pilots: CONTINUE
             ...                            # SAVE / DISCARD end the episode early; QUIT stops
