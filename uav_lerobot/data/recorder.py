@@ -385,9 +385,10 @@ def record_episode(
     The env is reset with ``seed``; ``provenance`` (scene, expert, mode, controller,
     augmentation...) is completed with the seed and the spawn pose, written into the task
     string and the sidecar. The recorded action is the pilot's ``label`` when it has one (a
-    DAgger pilot flies one policy and labels with the expert), else the flown action. The pilot's SAVE keeps the episode, DISCARD drops it, QUIT drops
-    it (the caller stops); an episode that terminates or is truncated is saved. Real-time pilots
-    are paced to the env's policy rate (4 Hz).
+    DAgger pilot flies one policy and labels with the expert), else the flown action. The
+    pilot's SAVE keeps the episode, DISCARD drops it, QUIT drops it (the caller stops); an
+    episode that terminates or is truncated is saved. Real-time pilots are paced to the env's
+    policy rate (4 Hz).
     """
     if set(env.observation_keys) != set(ALL_KEYS):
         raise ValueError("recording needs every observation: ExploreEnv(observations='all')")
