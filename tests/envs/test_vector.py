@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from uav_lerobot.envs.explore_env import ExploreEnv
-from uav_lerobot.envs.vector import BatchedVectorEnv
+from uav_lerobot.envs.vector import BatchedVectorEnv, EnvGroup, StepTable
 
 KWARGS = {"scene": "tiny", "observations": "O6", "time_limit_s": 2.0}
 
@@ -29,7 +29,7 @@ def _single_rollouts(num_envs: int, actions: np.ndarray, seed: int) -> list[list
 
 @pytest.mark.parametrize("num_workers", [0, 1, 2])
 def test_vector_env_equals_single_envs(num_workers: int) -> None:
-    num_envs, steps, seed = 3, 12, 5
+    num_envs, steps, seed = 3, 30, 5
     rng = np.random.default_rng(0)
     actions = rng.uniform([0, -1], [1, 1], size=(steps, num_envs, 2)).astype(np.float32)
     reference = _single_rollouts(num_envs, actions, seed)
@@ -50,9 +50,45 @@ def test_vector_env_equals_single_envs(num_workers: int) -> None:
                 for i in np.flatnonzero(done):
                     assert infos["final_info"]["time_s"][i] > 0
             ended += int(done.sum())
-        assert ended >= num_envs  # 2 s episodes: each env ended at least once
+        assert ended >= 3 * num_envs  # 2 s episodes: each env ended three times
     finally:
         venv.close()
+
+
+def test_prepared_resets_start_the_same_episodes_as_resetting() -> None:
+    # Spares prepared in idle time must start exactly the episode a reset would, episode after
+    # episode: here every spare is prepared before each step, so every autoreset is a swap.
+    num_envs, steps, seed = 2, 30, 11
+    rng = np.random.default_rng(1)
+    actions = rng.uniform([0, -1], [1, 1], size=(steps, num_envs, 2)).astype(np.float32)
+    reference = _single_rollouts(num_envs, actions, seed)
+    table = StepTable.probe(ExploreEnv(**KWARGS))
+    arrays, _ = table.allocate(num_envs, shared=False)
+    group = EnvGroup(range(num_envs), KWARGS, table, arrays, prepare_resets=True)
+    group.reset([seed + i for i in range(num_envs)], None)
+    swaps = 0
+    for t in range(steps):
+        for i in range(num_envs):
+            for key in table.obs_keys:
+                np.testing.assert_array_equal(arrays[f"obs/{key}"][i], reference[i][t][key])
+        while group.prepare_one():
+            pass
+        before = list(group.envs)
+        arrays["action"][:] = actions[t]
+        _, finals = group.step()
+        swaps += sum(a is not b for a, b in zip(before, group.envs, strict=True))
+        assert len(finals) == sum(a is not b for a, b in zip(before, group.envs, strict=True))
+    assert swaps >= 3 * num_envs  # 8-step episodes: every env started three more
+
+
+def test_no_spares_when_steps_draw_random_numbers() -> None:
+    kwargs = {**KWARGS, "depth_noise_std": 0.01}
+    table = StepTable.probe(ExploreEnv(**kwargs))
+    arrays, _ = table.allocate(1, shared=False)
+    group = EnvGroup(range(1), kwargs, table, arrays, prepare_resets=True)
+    assert group.spares is None
+    group.reset([0], None)
+    assert not group.prepare_one()
 
 
 def test_vector_env_rejects_bad_arguments() -> None:

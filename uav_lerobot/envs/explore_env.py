@@ -129,6 +129,13 @@ class ExploreEnv(gym.Env):
         if seed is not None:
             self._np_random, self._np_random_seed = gym.utils.seeding.np_random(seed)
 
+    @property
+    def step_draws_random(self) -> bool:
+        """Whether ``step()`` draws from ``np_random`` (sensor noise). When it does not, an
+        unseeded ``reset()``'s draws are fixed as soon as the previous reset is done, so the
+        next episode's start can be computed ahead (the batched vector env does)."""
+        return self.depth_noise_std > 0.0
+
     # ------------------------------------------------------------------ helpers
     def _runtime(self, name: str) -> SceneRuntime:
         rt = self._runtimes.get(name)

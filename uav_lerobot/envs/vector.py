@@ -14,6 +14,13 @@ first group itself and each of ``num_workers`` worker processes steps one of the
   A worker that has seen no step for ``spin_s`` seconds sleeps on its pipe instead (so it does
   not steal a core from, e.g., gradient updates) and is woken with a message.
 
+- The lock-step waits for the slowest process, and a reset costs ~1.5 steps, so whichever
+  process resets makes the other wait. Each env therefore has a spare twin that is reset ahead,
+  in idle time (a worker between steps, this process while it waits for the workers), to the
+  episode the env's next autoreset would start; at the episode end the two are swapped. The
+  spare gets the env's generator state, so the episode is the same one, bit for bit (envs whose
+  steps draw random numbers, i.e. with sensor noise, reset in place instead).
+
 Autoreset follows gymnasium's ``SAME_STEP`` mode: when an episode ends, the returned observation
 is the next episode's first one and ``infos["final_obs"]`` / ``infos["final_info"]`` hold the last
 one (what LeRobot's eval and off-policy RL expect). Infos are batched exactly like gymnasium's
@@ -25,6 +32,7 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import time
+from collections import deque
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -133,11 +141,24 @@ class StepTable:
         return arrays, blocks
 
 
+def _copy_rng(source: ExploreEnv, target: ExploreEnv) -> None:
+    """Give ``target`` a generator in the exact state of ``source``'s (and its seed label)."""
+    rng = np.random.Generator(type(source.np_random.bit_generator)())
+    rng.bit_generator.state = source.np_random.bit_generator.state
+    target._np_random, target._np_random_seed = rng, source.np_random_seed
+
+
 class EnvGroup:
     """Envs ``indices`` of a vector env, writing their results into the step table ``arrays``.
 
-    Runs inside a worker process, or in the main process when the vector env has no workers.
-    Non-numeric info entries are reported only when they differ from what was last reported.
+    Runs inside a worker process, or in the main process. Non-numeric info entries are reported
+    only when they differ from what was last reported.
+
+    With ``prepare_resets``, each env has a spare twin that :meth:`prepare_one` resets, in idle
+    time, to the episode the env's next autoreset would start (same generator state, so the
+    same spawn, bit for bit). When the episode ends, :meth:`step` swaps the two instead of
+    resetting: a reset (~0.3 ms, 1.5 steps) no longer holds up the other processes in the
+    lock-step. Only for envs whose steps draw no random numbers (no sensor noise).
     """
 
     def __init__(
@@ -146,9 +167,14 @@ class EnvGroup:
         env_kwargs: dict[str, Any],
         table: StepTable,
         arrays: dict[str, np.ndarray],
+        prepare_resets: bool = False,
     ):
         self.indices = indices
         self.envs = [ExploreEnv(**env_kwargs) for _ in indices]
+        prepare_resets = prepare_resets and not any(e.step_draws_random for e in self.envs)
+        self.spares = [ExploreEnv(**env_kwargs) for _ in indices] if prepare_resets else None
+        self._ready: list[tuple[dict, dict] | None] = [None] * len(indices)
+        self._pending: deque[int] = deque()
         self.table = table
         self.arrays = arrays
         self._obs_columns = {key: arrays[f"obs/{key}"] for key in table.obs_keys}
@@ -189,12 +215,43 @@ class EnvGroup:
     ) -> list[tuple[int, dict]]:
         """Reset every env; return the (env index, other infos) that changed."""
         changed = []
+        self._pending.clear()
         for k, env in enumerate(self.envs):
             obs, info = env.reset(seed=seeds[k], options=options)
+            self._schedule(k)
             extra = self._write(k, obs, info)
             if extra is not None:
                 changed.append((self.indices[k], extra))
         return changed
+
+    def _schedule(self, k: int) -> None:
+        """Env ``k`` just started an episode: its spare must be prepared for the next one."""
+        if self.spares is not None:
+            self._ready[k] = None
+            self._pending.append(k)
+
+    def prepare_one(self) -> bool:
+        """Prepare one pending spare; False when none is pending."""
+        if not self._pending:
+            return False
+        k = self._pending.popleft()
+        spare = self.spares[k]
+        _copy_rng(self.envs[k], spare)
+        self._ready[k] = spare.reset()
+        return True
+
+    def _autoreset(self, k: int) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """Start env ``k``'s next episode: swap in its prepared spare, else reset it."""
+        ready = self._ready[k]
+        if ready is None:
+            if k in self._pending:
+                self._pending.remove(k)
+            result = self.envs[k].reset()
+        else:
+            self.envs[k], self.spares[k] = self.spares[k], self.envs[k]
+            result = ready
+        self._schedule(k)
+        return result
 
     def step(self) -> tuple[list[tuple[int, dict]], list[tuple[int, dict, dict]]]:
         """Step every env with its row of ``arrays["action"]``; autoreset finished episodes.
@@ -213,15 +270,25 @@ class EnvGroup:
             )
             if terminated or truncated:
                 finals.append((i, obs, info))
-                obs, info = env.reset()
+                obs, info = self._autoreset(k)
             extra = self._write(k, obs, info)
             if extra is not None:
                 changed.append((i, extra))
         return changed, finals
 
+    def call(self, name: str, args: tuple[Any, ...]) -> list[Any]:
+        """Call method ``name`` on every env (and spare, which is then prepared again)."""
+        results = [getattr(env, name)(*args) for env in self.envs]
+        if self.spares is not None:
+            for k, spare in enumerate(self.spares):
+                getattr(spare, name)(*args)
+                if self._ready[k] is not None:
+                    self._schedule(k)
+        return results
+
     def close(self) -> None:
         """Close every env."""
-        for env in self.envs:
+        for env in (*self.envs, *(self.spares or ())):
             env.close()
 
 
@@ -251,10 +318,12 @@ def _worker(
     control_block = SharedMemory(name=names["control"])
     control = _control_words(control_block.buf, (len(control_block.buf) // 8 - 1) // 3)
     mine = control[1 + 3 * worker : 4 + 3 * worker]
-    group = EnvGroup(indices, env_kwargs, table, arrays)
+    group = EnvGroup(indices, env_kwargs, table, arrays, prepare_resets=True)
     done = int(control[_SEQ])
     try:
         while True:
+            while control[_SEQ] == done and group.prepare_one():
+                pass
             idle_since = time.perf_counter()
             while control[_SEQ] == done and time.perf_counter() - idle_since < spin_s:
                 pass
@@ -280,8 +349,7 @@ def _worker(
             elif cmd == "render":
                 conn.send([env.render() for env in group.envs])
             elif cmd == "call":
-                name, args = payload
-                conn.send([getattr(env, name)(*args) for env in group.envs])
+                conn.send(group.call(*payload))
             elif cmd == "close":
                 conn.send(None)
                 return
@@ -349,7 +417,10 @@ class BatchedVectorEnv(VectorEnv):
         self._stacked_extras: dict[str, Any] | None = None  # _stack_infos(_extras), cached
         groups = _split(num_envs, num_workers + 1)
         self._arrays, self._blocks = self._table.allocate(num_envs, shared=len(groups) > 1)
-        self._local = EnvGroup(groups[0], self.env_kwargs, self._table, self._arrays)
+        # This process prepares spares only while it waits for the workers: with none, never.
+        self._local = EnvGroup(
+            groups[0], self.env_kwargs, self._table, self._arrays, prepare_resets=len(groups) > 1
+        )
         self._worker_groups = groups[1:]
         self._conns: list[Connection] = []
         self._procs: list[mp.Process] = []
@@ -405,6 +476,8 @@ class BatchedVectorEnv(VectorEnv):
         """Spin until worker ``w`` has finished step ``self._seq``; fail if it died."""
         words, checked = self._worker_words(w), time.perf_counter()
         while words[_ACK] != self._seq:
+            if self._local.prepare_one():
+                continue
             if time.perf_counter() - checked > 0.5:
                 if not self._procs[w].is_alive():
                     raise RuntimeError(
@@ -467,7 +540,7 @@ class BatchedVectorEnv(VectorEnv):
         """Call method ``name`` on every sub-env and return the results in env order."""
         for conn in self._conns:
             conn.send(("call", (name, args)))
-        local = [getattr(env, name)(*args) for env in self._local.envs]
+        local = self._local.call(name, args)
         return (*local, *(r for conn in self._conns for r in conn.recv()))
 
     def render(self) -> tuple[np.ndarray, ...] | None:
