@@ -179,6 +179,10 @@ def test_bad_invocations_are_refused_with_a_reason(tmp_path: Path, capsys) -> No
         == 2
     )
     assert "not a directory" in capsys.readouterr().err
+    assert cli.main(["--from-scratch=true", "--offline.bc_weight=1"]) == 2
+    assert "--offline.bc_weight needs demonstrations" in capsys.readouterr().err
+    assert cli.main(["--from-scratch=true", "--offline.bc_weight=-1"]) == 2
+    assert "must be >= 0" in capsys.readouterr().err
 
 
 @pytest.mark.slow

@@ -3,6 +3,7 @@ them into its batches."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +13,7 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from uav_lerobot.data.features import decode_frame
 from uav_lerobot.envs.explore_env import ExploreEnv
 from uav_lerobot.rl import cli
+from uav_lerobot.rl.curves import read_rows
 from uav_lerobot.rl.offline import load_demonstrations
 
 
@@ -51,9 +53,11 @@ def test_finetune_mixes_demos_into_every_batch(recorded_tiny_dataset: Path, tmp_
         "--save_freq=200", "--threads=1", "--progress=false", "--feature_dim=8",
         "--hidden_dims=[32,32]", "--encoder_dims=[8]", "--encoder_depths=[1]",
         "--offline.repo_id=local/tiny", f"--offline.root={recorded_tiny_dataset}",
-        f"--output_dir={out}",
+        "--offline.bc_weight=1.0", f"--output_dir={out}",
     ]  # fmt: skip
     assert cli.main(args) == 0
+    rows = read_rows(out / "curves.csv")
+    assert rows and all(math.isfinite(r["bc_loss"]) for r in rows if r["updates"] > 0)
     from lerobot.configs import PreTrainedConfig
 
     config = PreTrainedConfig.from_pretrained(out / "checkpoints/last/pretrained_model")

@@ -13,6 +13,7 @@ from uav_lerobot.rl.sac import (
     NonFiniteLossError,
     SACHyperparameters,
     SACUpdater,
+    bc_loss,
     critic_loss,
     sac_losses,
 )
@@ -155,3 +156,31 @@ def test_critic_warmup_leaves_actor_and_temperature_alone(bundle) -> None:
     assert any(not torch.equal(v, critic[k]) for k, v in policy.critic.state_dict().items())
     updater.update(_batch(bundle))
     assert any(not torch.equal(v, actor[k]) for k, v in policy.actor.state_dict().items())
+
+
+def test_bc_loss_is_the_mse_on_the_demo_rows_only(bundle) -> None:
+    batch = _batch(bundle, batch=16)
+    policy, obs = bundle.policy, batch["observation"]
+    assert bc_loss(policy, obs, batch["action"], 0) is None
+    with torch.no_grad():
+        mu = policy.actor.deterministic(obs)
+        loss = bc_loss(policy, obs, batch["action"], 6)
+    expected = ((mu[-6:] - batch["action"][-6:]) ** 2).mean()
+    assert loss.item() == pytest.approx(expected.item(), rel=1e-5)
+
+
+def test_bc_weight_pulls_the_actor_to_the_demo_actions(bundle) -> None:
+    # With only the BC term mattering (a tiny SAC learning rate is not enough to hide it, so
+    # compare against the same updates without it), the demo rows' error falls faster.
+    def error_after(weight: float) -> float:
+        torch.manual_seed(0)
+        b = new_policy("O4", temperature=0.2, critic_layer_norm=False, network=SMALL)
+        updater = SACUpdater(b.policy, SACHyperparameters(actor_lr=3e-3, bc_weight=weight))
+        batch = {**_batch(b, batch=32), "demo_rows": 16}
+        for _ in range(30):
+            scalars = updater.update(batch)
+        assert ("bc_loss" in scalars) and math.isfinite(scalars["bc_loss"])
+        with torch.no_grad():
+            return bc_loss(b.policy, batch["observation"], batch["action"], 16).item()
+
+    assert error_after(10.0) < 0.5 * error_after(0.0)

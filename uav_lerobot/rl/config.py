@@ -63,6 +63,10 @@ class OfflineSection:
     ratio: float = 0.5
     # LayerNorm in the critics' hidden layers (RLPD's recipe; only for a new critic).
     critic_layer_norm: bool = True
+    # Weight of a behaviour-cloning term on the demo rows in the actor's loss (mean squared
+    # error of its deterministic action; 0: pure SAC). Holds a BC actor near the expert while
+    # the critic is young.
+    bc_weight: float = 0.0
 
 
 @dataclass
@@ -167,6 +171,10 @@ class FinetuneConfig:
             )
         if not 0.0 < self.offline.ratio < 1.0:
             raise ValueError(f"--offline.ratio must be in (0, 1), got {self.offline.ratio}")
+        if self.offline.bc_weight < 0:
+            raise ValueError(f"--offline.bc_weight must be >= 0, got {self.offline.bc_weight}")
+        if self.offline.bc_weight > 0 and not self.offline.repo_id:
+            raise ValueError("--offline.bc_weight needs demonstrations: give --offline.repo_id")
         if not 0.0 < self.tau <= 1.0 or not 0.0 <= self.gamma < 1.0:
             raise ValueError("--tau must be in (0, 1] and --gamma in [0, 1)")
 

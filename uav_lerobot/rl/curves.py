@@ -29,6 +29,7 @@ COLUMNS: tuple[str, ...] = (
     "q_mean",
     "env_steps_per_s",
     "updates_per_s",
+    "bc_loss",  # only with --offline.bc_weight
 )
 #: Panels of ``curves.png``: (column, title, y label).
 PANELS: tuple[tuple[str, str, str], ...] = (

@@ -108,6 +108,7 @@ def _hyperparameters(cfg: FinetuneConfig) -> SACHyperparameters:
         tau=cfg.tau,
         target_entropy=-2.0,
         grad_clip_norm=cfg.grad_clip_norm,
+        bc_weight=cfg.offline.bc_weight,
     )
 
 
@@ -133,7 +134,7 @@ def _sample(
             return {k: cat(a[k], b[k]) for k in a}
         return torch.cat([a, b])
 
-    return cat(online, offline)
+    return {**cat(online, offline), "demo_rows": n_demo}
 
 
 def _finals(infos: dict[str, Any], done: np.ndarray) -> dict[int, dict[str, np.ndarray]]:

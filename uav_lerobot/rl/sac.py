@@ -9,6 +9,11 @@ One update, top to bottom:
 3. temperature: ``-mean(log_alpha (log pi(a~|s) + target_entropy))`` (auto-tuned entropy);
 4. targets: ``theta' <- (1 - tau) theta' + tau theta``.
 
+With demonstrations in the batch (its last ``demo_rows`` rows) and ``bc_weight`` > 0, the actor's
+loss also has a behaviour-cloning term, ``bc_weight * mean ||mu(s_demo) - a_demo||^2`` on the
+deterministic action ``mu`` (as in Nair et al. 2018, "Overcoming exploration in RL with
+demonstrations"): it holds a pretrained actor near the expert while the critic is still young.
+
 One saving over a textbook implementation: the critic encodes ``s`` once. The actor's loss
 reuses those features (detached, taken before the critic's step), so the critic's ConvNeXt runs
 forward and backward once per update instead of twice. Every loss is checked before its
@@ -91,6 +96,20 @@ def actor_losses(
     return actor, temperature, log_prob
 
 
+def bc_loss(
+    policy: Any, obs: Mapping[str, Tensor], action: Tensor, demo_rows: int
+) -> Tensor | None:
+    """Mean squared error of the deterministic action against the demo action on the batch's
+    last ``demo_rows`` rows; ``None`` without demo rows."""
+    if demo_rows <= 0:
+        return None
+    demo_obs = {
+        key: value[-demo_rows:] if isinstance(value, Tensor) else value
+        for key, value in obs.items()
+    }
+    return F.mse_loss(policy.actor.deterministic(demo_obs), action[-demo_rows:])
+
+
 def sac_losses(
     policy: Any, batch: Mapping[str, Any], gamma: float = 0.99, target_entropy: float = -2.0
 ) -> SACLosses:
@@ -134,6 +153,7 @@ class SACHyperparameters:
     tau: float = 0.005
     target_entropy: float = -2.0
     grad_clip_norm: float = 0.0  # 0: no clipping
+    bc_weight: float = 0.0  # weight of the BC term on the batch's demo rows (0: none)
 
 
 class SACUpdater:
@@ -183,6 +203,9 @@ class SACUpdater:
         self._step(self.critic_optimizer, critic, self._online)
 
         actor, temperature, log_prob = actor_losses(policy, obs, features, hp.target_entropy)
+        bc = bc_loss(policy, obs, batch["action"], int(batch.get("demo_rows", 0)))
+        if bc is not None and hp.bc_weight > 0:
+            actor = actor + hp.bc_weight * bc
         _check("actor", actor)
         _check("temperature", temperature)
         if update_actor:
@@ -198,4 +221,5 @@ class SACUpdater:
             "q_mean": q.mean().item(),
             "entropy": -log_prob.mean().item(),
             "alpha": policy.temperature.item(),
+            **({"bc_loss": bc.item()} if bc is not None else {}),
         }
