@@ -142,18 +142,23 @@ def main() -> None:
 
     # This VM's speed drifts by +-30 % within a minute, so the vector env and one core are
     # measured in alternating rounds and each round's ratio is reported.
-    ratios = []
+    # Besides one env alone (the target's baseline), the same vector env stepped on one core
+    # (no worker) gives the parallel speed-up of the same workload.
+    ratios, same = [], []
     for _ in range(args.rounds):
         one, _ = single_env_rate(args.steps, scene=args.scene, observations="O4")
         vec = vector_env_rate(args.steps * 2, args.num_envs, 1, scene=args.scene, observations="O4")
+        serial = vector_env_rate(args.steps, args.num_envs, 0, scene=args.scene, observations="O4")
         ratios.append(vec / one)
+        same.append(vec / serial)
         print(
             f"vector env, {args.num_envs} envs on 2 cores (this process + 1 worker): {vec:8.0f} "
-            f"steps/s vs one core {one:.0f} = {vec / one:.2f}x"
+            f"steps/s vs one env on one core {one:.0f} = {vec / one:.2f}x, vs the {args.num_envs} "
+            f"envs on one core {serial:.0f} = {vec / serial:.2f}x"
         )
     print(
-        f"vector env median {np.median(ratios):.2f}x one core over {args.rounds} rounds "
-        f"(target >= 1.5x)"
+        f"vector env median {np.median(ratios):.2f}x one env on one core over {args.rounds} "
+        f"rounds (target >= 1.5x); {np.median(same):.2f}x the same envs on one core"
     )
 
 
