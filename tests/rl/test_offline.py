@@ -44,6 +44,28 @@ def test_recorded_episodes_become_the_same_transitions(recorded_tiny_dataset: Pa
 
 
 @pytest.mark.slow
+def test_a_copy_without_the_images_gives_the_same_o4_demos(
+    recorded_tiny_dataset: Path, tmp_path: Path
+) -> None:
+    from lerobot.datasets import remove_feature
+
+    images = ["observation.images.depth", "observation.images.semantic"]
+    full = LeRobotDataset("local/tiny", root=recorded_tiny_dataset)
+    remove_feature(full, images, output_dir=tmp_path / "slim", repo_id="local/slim")
+    o4 = ExploreEnv(scene="tiny", observations="O4").observation_space
+    slim = load_demonstrations("local/slim", tmp_path / "slim", o4, progress=False)
+    reference = load_demonstrations("local/tiny", recorded_tiny_dataset, o4, progress=False)
+    rows = np.arange(reference.size)
+    a, b = slim.batch(rows), reference.batch(rows)
+    for key in b["observation"]:
+        np.testing.assert_array_equal(a["observation"][key].numpy(), b["observation"][key].numpy())
+    np.testing.assert_array_equal(a["action"].numpy(), b["action"].numpy())
+    o3 = ExploreEnv(scene="tiny", observations="O3").observation_space
+    with pytest.raises(ValueError, match="lacks observation.images"):
+        load_demonstrations("local/slim", tmp_path / "slim", o3, progress=False)
+
+
+@pytest.mark.slow
 def test_finetune_mixes_demos_into_every_batch(recorded_tiny_dataset: Path, tmp_path: Path) -> None:
     out = tmp_path / "rlpd"
     args = [

@@ -15,7 +15,7 @@ convention. Encodings (see ``docs/datasets.md``):
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -214,24 +214,33 @@ def decode_frame(item: Mapping[str, Any], depth_unit: str = "mm") -> dict[str, n
     uint8, velocities), plus ``pose``, ``action``, ``reward``, ``done``, ``truncated``,
     ``success`` and ``coverage``. ``depth_unit`` is the unit the item's depth is in: the
     dataset's ``depth_output_unit`` (LeRobot's default ``"mm"``; ``"m"`` for a raw frame).
+    Observations the item does not have (a copy made with ``lerobot-edit-dataset
+    --operation.type=remove_feature``) are left out.
     """
     if depth_unit not in ("m", "mm"):
         raise ValueError(f"depth_unit must be 'm' or 'mm', got {depth_unit!r}")
-    depth = _numpy(item[DEPTH_KEY]).astype(np.float32).reshape(_H, _W)
-    if depth_unit == "mm":
-        depth = depth / np.float32(1000.0)
+
+    def depth_image(value: Any) -> np.ndarray:
+        depth = _numpy(value).astype(np.float32).reshape(_H, _W)
+        return depth / np.float32(1000.0) if depth_unit == "mm" else depth
+
+    def flat(dtype: type) -> Callable[[Any], np.ndarray]:
+        return lambda value: _numpy(value).astype(dtype).reshape(-1)
 
     def vec(key: str, dtype: type) -> np.ndarray:
-        return _numpy(item[key]).astype(dtype).reshape(-1)
+        return flat(dtype)(item[key])
 
+    decoders: dict[str, tuple[str, Callable[[Any], np.ndarray]]] = {
+        OCCUPANCY: (OCCUPANCY_KEY, lambda value: decode_class_image(value, OCCUPANCY_PALETTE)),
+        DEPTH_LINE: (DEPTH_LINE_KEY, flat(np.float32)),
+        SEMANTIC_LINE: (SEMANTIC_LINE_KEY, flat(np.uint8)),
+        DEPTH: (DEPTH_KEY, depth_image),
+        SEMANTIC: (SEMANTIC_KEY, lambda value: decode_class_image(value, SEMANTIC_PALETTE)),
+        LINEAR_VELOCITY: (LINEAR_VELOCITY_KEY, flat(np.float32)),
+        ANGULAR_VELOCITY: (ANGULAR_VELOCITY_KEY, flat(np.float32)),
+    }
     return {
-        OCCUPANCY: decode_class_image(item[OCCUPANCY_KEY], OCCUPANCY_PALETTE),
-        DEPTH_LINE: vec(DEPTH_LINE_KEY, np.float32),
-        SEMANTIC_LINE: vec(SEMANTIC_LINE_KEY, np.uint8),
-        DEPTH: depth,
-        SEMANTIC: decode_class_image(item[SEMANTIC_KEY], SEMANTIC_PALETTE),
-        LINEAR_VELOCITY: vec(LINEAR_VELOCITY_KEY, np.float32),
-        ANGULAR_VELOCITY: vec(ANGULAR_VELOCITY_KEY, np.float32),
+        **{key: decode(item[name]) for key, (name, decode) in decoders.items() if name in item},
         "pose": vec(POSE_KEY, np.float32),
         "action": vec(ACTION_KEY, np.float32),
         "reward": vec(REWARD_KEY, np.float32),

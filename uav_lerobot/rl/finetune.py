@@ -25,6 +25,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from uav_lerobot.envs.explore_env import ExploreEnv
 from uav_lerobot.envs.vector import BatchedVectorEnv
 from uav_lerobot.rl import checkpoint as ckpt
 from uav_lerobot.rl.buffer import ReplayBuffer
@@ -170,17 +171,16 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
         )
     observations = bundle.observations if bundle is not None else cfg.observations
 
-    # 2. Envs, buffer, demos.
+    # 2. Demos (first: a bad dataset fails before any worker starts), envs, buffer.
+    demos = None
+    if cfg.offline.repo_id:
+        space = ExploreEnv(**_env_kwargs(cfg, observations)).observation_space
+        demos = load_demonstrations(cfg.offline.repo_id, cfg.offline.root, space, cfg.progress)
     envs = BatchedVectorEnv(
         cfg.env.num_envs, _env_kwargs(cfg, observations), cfg.env.num_workers, cfg.env.spin_s
     )
     n = cfg.env.num_envs
     buffer = ReplayBuffer(cfg.buffer_size, envs.single_observation_space, 2, n)
-    demos = None
-    if cfg.offline.repo_id:
-        demos = load_demonstrations(
-            cfg.offline.repo_id, cfg.offline.root, envs.single_observation_space, cfg.progress
-        )
     counters = {
         "env_steps": 0,
         "updates": 0,

@@ -21,11 +21,21 @@ def load_demonstrations(
     """Every episode of the dataset as transitions (frame ``t``: ``o_t``, ``a_t``, ``r_t``;
     the next observation is frame ``t + 1``). An episode that ends in a terminal state keeps
     its last transition; a truncated one drops it (there is no stored successor to bootstrap
-    from). Only the observation keys of ``observation_space`` are kept."""
+    from). Only the observation keys of ``observation_space`` are kept, and only those need to
+    be in the dataset (a copy without the images works for O4). ``ValueError`` if one is not."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from uav_lerobot.data.features import OBSERVATION_FEATURES
 
     dataset = LeRobotDataset(repo_id, root=root)
     keys = list(observation_space.spaces)
+    missing = [
+        OBSERVATION_FEATURES[k] for k in keys if OBSERVATION_FEATURES[k] not in dataset.features
+    ]
+    if missing:
+        raise ValueError(
+            f"dataset {repo_id} lacks {', '.join(missing)}, which these observations need"
+        )
     total = dataset.num_frames
     buffer = ReplayBuffer(max(total, 8), observation_space, num_envs=1)
     episodes = dataset.meta.episodes
