@@ -139,3 +139,26 @@ def test_l2_loss_option_is_the_mean_squared_error(make_config) -> None:
     assert set(info) == {"l2_forward", "l2_yaw"}
     with pytest.raises(ValueError, match="l1 or l2"):
         make_config(loss="huber")
+
+
+def test_a_box_below_zero_forward_lets_regression_reach_a_full_stop(make_config) -> None:
+    # tanh never reaches its bound, so on the default box an L2 fit of "stop" (forward = 0)
+    # labels stays above zero and the drone creeps on; with forward's low at -0.3 the same fit
+    # crosses zero, which the env clips to a stop.
+    def fitted_forward(action_low: tuple[float, float]) -> torch.Tensor:
+        policy = _policy(make_config, loss="l2", action_low=action_low)
+        pre, _ = make_uav_bc_pre_post_processors(policy.config, VELOCITY_STATS)
+        raw = _raw_batch()
+        raw["action"][:, 0] = 0.0
+        batch = pre(raw)
+        optimizer = torch.optim.Adam(policy.parameters(), lr=1e-3)
+        for _ in range(60):
+            loss, _ = policy.forward(batch)
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+        with torch.no_grad():
+            return policy.actor.deterministic(batch)[:, 0]
+
+    assert (fitted_forward((0.0, -1.0)) > 0.0).all()
+    assert (fitted_forward((-0.3, -1.0)) <= 0.0).mean(dtype=torch.float32) >= 0.5

@@ -47,7 +47,9 @@ class UAVBCConfig(PreTrainedConfig):
     # Bounds of the pre-squash log-std of the Gaussian head.
     log_std_min: float = -5.0
     log_std_max: float = 2.0
-    # Action box (forward in [0, 1], yaw rate in [-1, 1]).
+    # Action box of the tanh head (forward in [0, 1], yaw rate in [-1, 1]). A forward low below
+    # 0, e.g. [-0.3,-1.0], lets a regression loss reach a full stop (tanh never reaches its
+    # bound); the env clips forward to [0, 1], so every output <= 0 stops (docs/dagger.md).
     action_low: tuple[float, ...] = (0.0, -1.0)
     action_high: tuple[float, ...] = (1.0, 1.0)
     # Depth-line scale: metres are divided by it (the sensor range).
