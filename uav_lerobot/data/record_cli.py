@@ -30,6 +30,7 @@ from uav_lerobot.data.recorder import (
     record_episode,
 )
 from uav_lerobot.experts.base import Pilot
+from uav_lerobot.experts.dagger import DAggerPilot
 
 logger = logging.getLogger(__name__)
 
@@ -56,8 +57,9 @@ class RecordConfig:
     the expert's own actions).
     Examples: uav-record --expert=frontier --scene=train_1 --episodes=10 --repo-id=local/uav_expert
     ; uav-record --recipe=datasets/thesis_expert.yaml --repo-id=local/thesis_expert
-    ; uav-record --recipe=datasets/thesis_expert.yaml --learner-path=outputs/train/uav_bc/
-    checkpoints/last/pretrained_model --time-limit-s=300 --repo-id=local/uav_dagger
+    ; uav-record --scene=train_1 --episodes=12 --seed=6000 --time-limit-s=300
+    --learner-path=outputs/train/uav_bc/checkpoints/last/pretrained_model --beta=0.3
+    --repo-id=local/uav_dagger
     """
 
     # Pilot: frontier | frontier_challenging | reactive (scripted) | gamepad | keyboard (human).
@@ -266,12 +268,6 @@ class Learner:
             raise RecorderError(f"learner {self.path}: {err}") from err
 
 
-def _dagger(expert: Pilot, learner: Pilot, beta: float, seed: int) -> Pilot:
-    from uav_lerobot.experts.dagger import DAggerPilot
-
-    return DAggerPilot(expert, learner, beta, seed)
-
-
 def record_entries(
     entries: Sequence[RecipeEntry],
     recorder: DatasetRecorder,
@@ -333,7 +329,7 @@ def record_entries(
                 seed = next(seeds)
                 episode_pilot = pilot or make_pilot(entry.expert, entry.mode, seed)
                 if learner_pilot is not None:
-                    episode_pilot = _dagger(episode_pilot, learner_pilot, learner.beta, seed)
+                    episode_pilot = DAggerPilot(episode_pilot, learner_pilot, learner.beta, seed)
                 if not episode_pilot.wait_for_start():
                     return outcomes
                 try:
