@@ -162,3 +162,14 @@ def test_a_box_below_zero_forward_lets_regression_reach_a_full_stop(make_config)
 
     assert (fitted_forward((0.0, -1.0)) > 0.0).all()
     assert (fitted_forward((-0.3, -1.0)) <= 0.0).mean(dtype=torch.float32) >= 0.5
+
+
+def test_sample_and_mean_is_sample_plus_the_deterministic_action(make_config) -> None:
+    policy = _policy(make_config)
+    batch = make_uav_bc_pre_post_processors(policy.config, VELOCITY_STATS)[0](_raw_batch())
+    action, log_prob, mean_action = policy.actor.sample_and_mean(
+        batch, generator=torch.Generator().manual_seed(3)
+    )
+    expected = policy.actor.sample(batch, generator=torch.Generator().manual_seed(3))
+    assert torch.equal(action, expected[0]) and torch.equal(log_prob, expected[1])
+    assert torch.equal(mean_action, policy.actor.deterministic(batch))

@@ -161,10 +161,10 @@ def test_critic_warmup_leaves_actor_and_temperature_alone(bundle) -> None:
 def test_bc_loss_is_the_mse_on_the_demo_rows_only(bundle) -> None:
     batch = _batch(bundle, batch=16)
     policy, obs = bundle.policy, batch["observation"]
-    assert bc_loss(policy, obs, batch["action"], 0) is None
     with torch.no_grad():
         mu = policy.actor.deterministic(obs)
-        loss = bc_loss(policy, obs, batch["action"], 6)
+        assert bc_loss(mu, batch["action"], 0) is None
+        loss = bc_loss(mu, batch["action"], 6)
     expected = ((mu[-6:] - batch["action"][-6:]) ** 2).mean()
     assert loss.item() == pytest.approx(expected.item(), rel=1e-5)
 
@@ -181,6 +181,7 @@ def test_bc_weight_pulls_the_actor_to_the_demo_actions(bundle) -> None:
             scalars = updater.update(batch)
         assert ("bc_loss" in scalars) and math.isfinite(scalars["bc_loss"])
         with torch.no_grad():
-            return bc_loss(b.policy, batch["observation"], batch["action"], 16).item()
+            mu = b.policy.actor.deterministic(batch["observation"])
+            return bc_loss(mu, batch["action"], 16).item()
 
     assert error_after(10.0) < 0.5 * error_after(0.0)

@@ -87,27 +87,22 @@ def critic_loss(
 
 def actor_losses(
     policy: Any, obs: Mapping[str, Tensor], critic_features: Tensor, target_entropy: float
-) -> tuple[Tensor, Tensor, Tensor]:
-    """``(actor loss, temperature loss, log pi (B,))`` for reparameterised samples of ``obs``."""
-    action, log_prob = policy.actor.sample(obs)
+) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+    """``(actor loss, temperature loss, log pi (B,), deterministic actions (B, 2))`` for
+    reparameterised samples of ``obs``; the deterministic actions come from the same pass."""
+    action, log_prob, deterministic = policy.actor.sample_and_mean(obs)
     q = policy.critic.q_values(critic_features.detach(), action).min(dim=0).values
     actor = (policy.temperature.detach() * log_prob - q).mean()
     temperature = -(policy.log_alpha * (log_prob.detach() + target_entropy)).mean()
-    return actor, temperature, log_prob
+    return actor, temperature, log_prob, deterministic
 
 
-def bc_loss(
-    policy: Any, obs: Mapping[str, Tensor], action: Tensor, demo_rows: int
-) -> Tensor | None:
-    """Mean squared error of the deterministic action against the demo action on the batch's
+def bc_loss(deterministic: Tensor, action: Tensor, demo_rows: int) -> Tensor | None:
+    """Mean squared error of the deterministic actions against the demo actions on the batch's
     last ``demo_rows`` rows; ``None`` without demo rows."""
     if demo_rows <= 0:
         return None
-    demo_obs = {
-        key: value[-demo_rows:] if isinstance(value, Tensor) else value
-        for key, value in obs.items()
-    }
-    return F.mse_loss(policy.actor.deterministic(demo_obs), action[-demo_rows:])
+    return F.mse_loss(deterministic[-demo_rows:], action[-demo_rows:])
 
 
 def sac_losses(
@@ -125,7 +120,7 @@ def sac_losses(
         batch["terminated"],
         gamma,
     )
-    actor, temperature, log_prob = actor_losses(policy, obs, features, target_entropy)
+    actor, temperature, log_prob, _ = actor_losses(policy, obs, features, target_entropy)
     return SACLosses(
         critic,
         actor,
@@ -202,8 +197,10 @@ class SACUpdater:
         _check("critic", critic)
         self._step(self.critic_optimizer, critic, self._online)
 
-        actor, temperature, log_prob = actor_losses(policy, obs, features, hp.target_entropy)
-        bc = bc_loss(policy, obs, batch["action"], int(batch.get("demo_rows", 0)))
+        actor, temperature, log_prob, deterministic = actor_losses(
+            policy, obs, features, hp.target_entropy
+        )
+        bc = bc_loss(deterministic, batch["action"], int(batch.get("demo_rows", 0)))
         if bc is not None and hp.bc_weight > 0:
             actor = actor + hp.bc_weight * bc
         _check("actor", actor)

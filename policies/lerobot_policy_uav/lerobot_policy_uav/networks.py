@@ -210,6 +210,14 @@ class UAVActor(nn.Module):
     ) -> tuple[Tensor, Tensor]:
         """A reparameterised action sample and its log-density in the action box, ``(B,)``
         (Gaussian log-prob minus the tanh and rescaling Jacobians)."""
+        action, log_prob, _ = self.sample_and_mean(inputs, generator)
+        return action, log_prob
+
+    def sample_and_mean(
+        self, inputs: Mapping[str, Tensor], generator: torch.Generator | None = None
+    ) -> tuple[Tensor, Tensor, Tensor]:
+        """:meth:`sample`'s action and log-density plus :meth:`deterministic`'s action, from
+        one forward pass."""
         mean, log_std = self(inputs)
         std = log_std.exp()
         noise = torch.randn(mean.shape, generator=generator, device=mean.device, dtype=mean.dtype)
@@ -218,7 +226,7 @@ class UAVActor(nn.Module):
         # log(1 - tanh(u)^2), computed stably.
         log_dtanh = 2.0 * (math.log(2.0) - u - F.softplus(-2.0 * u))
         log_prob = (gaussian - log_dtanh - self.action_half_range.log()).sum(dim=-1)
-        return self.squash(u), log_prob
+        return self.squash(u), log_prob, self.squash(mean)
 
 
 class UAVCritic(nn.Module):
