@@ -174,7 +174,9 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
     # 2. Demos (first: a bad dataset fails before any worker starts), envs, buffer.
     demos = None
     if cfg.offline.repo_id:
-        space = ExploreEnv(**_env_kwargs(cfg, observations)).observation_space
+        probe = ExploreEnv(**_env_kwargs(cfg, observations))
+        space = probe.observation_space
+        probe.close()
         demos = load_demonstrations(cfg.offline.repo_id, cfg.offline.root, space, cfg.progress)
     envs = BatchedVectorEnv(
         cfg.env.num_envs, _env_kwargs(cfg, observations), cfg.env.num_workers, cfg.env.spin_s
