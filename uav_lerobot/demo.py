@@ -32,9 +32,12 @@ from pathlib import Path
 import draccus
 
 from uav_lerobot.cli_args import underscore_flags
+from uav_lerobot.data.features import OBSERVATION_FEATURES
+from uav_lerobot.envs.observations import DEPTH, SEMANTIC, resolve_observation_keys
 from uav_lerobot.pipeline.helpers import (
     OutputDirError,
     child_env,
+    dataset_size,
     display_command,
     eval_headlines,
     last_log_line,
@@ -215,8 +218,7 @@ class Demo:
             ],
             "uav-record",
         )
-        info = json.loads((self.p.dataset / "meta" / "info.json").read_text())
-        return f"{info['total_episodes']} episodes, {info['total_frames']} frames"
+        return dataset_size(self.p.dataset)
 
     def augment(self) -> str:
         self.run(
@@ -231,16 +233,18 @@ class Demo:
             ],
             "uav-augment",
         )
-        info = json.loads((self.p.dataset_aug / "meta" / "info.json").read_text())
-        return f"{info['total_episodes']} episodes, {info['total_frames']} frames"
+        return dataset_size(self.p.dataset_aug)
+
+    def _require_checkpoint(self, model: Path) -> None:
+        if not (model / "model.safetensors").is_file():
+            raise StageError(f"no checkpoint at {self._rel(model)}")
 
     def train_bc(self) -> str:
         c = self.cfg
         repo, root = f"{DATASET_REPO}_aug", self.p.dataset_aug
         if c.slim_copy:
-            drop = ["observation.images.depth"]
-            if c.observations not in ("O3", "O5"):
-                drop.append("observation.images.semantic")
+            read = resolve_observation_keys(c.observations)
+            drop = [OBSERVATION_FEATURES[k] for k in (DEPTH, SEMANTIC) if k not in read]
             self.run(
                 [
                     str(BIN / "lerobot-edit-dataset"),
@@ -279,8 +283,7 @@ class Demo:
             env=env,
             shown_env={"OMP_NUM_THREADS": "1"},
         )
-        if not (self.p.bc_model / "model.safetensors").is_file():
-            raise StageError(f"no checkpoint at {self._rel(self.p.bc_model)}")
+        self._require_checkpoint(self.p.bc_model)
         losses = parse_train_losses(log)
         self.bc_losses = losses
         loss = (
@@ -313,8 +316,7 @@ class Demo:
             ],
             "uav-finetune",
         )
-        if not (self.p.sac_model / "model.safetensors").is_file():
-            raise StageError(f"no checkpoint at {self._rel(self.p.sac_model)}")
+        self._require_checkpoint(self.p.sac_model)
         curves = self._rel(self.p.finetune / "curves.png")
         return f"checkpoint {self._rel(self.p.sac_model)}, curves {curves}"
 

@@ -4,6 +4,7 @@ log and result parsing, and the output-directory guard. Standard library only.""
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import re
 import shlex
@@ -146,6 +147,12 @@ def tree_differences(
         f"not pushed but pulled: {p}" for p in pulled if p not in pushed and p not in allowed
     ]
     return problems
+
+
+def dataset_size(root: Path) -> str:
+    """``"N episodes, M frames"`` of the LeRobot dataset at ``root`` (from ``meta/info.json``)."""
+    info = json.loads((root / "meta" / "info.json").read_text())
+    return f"{info['total_episodes']} episodes, {info['total_frames']} frames"
 
 
 def parse_train_losses(log: str) -> list[tuple[int, float]]:
