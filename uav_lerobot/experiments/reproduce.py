@@ -149,10 +149,11 @@ def run(cmd: Sequence[str], log: Path) -> None:
     threads = TOOL_THREADS.get(Path(cmd[0]).name)
     env = {**os.environ, "OMP_NUM_THREADS": threads} if threads else None
     prefix = f"OMP_NUM_THREADS={threads} " if threads else ""
-    print("$ " + prefix + " ".join(str(c) for c in cmd), flush=True)
+    shown = "$ " + prefix + " ".join(str(c) for c in cmd)
+    print(shown, flush=True)
     log.parent.mkdir(parents=True, exist_ok=True)
     with log.open("a") as f:
-        f.write("$ " + prefix + " ".join(str(c) for c in cmd) + "\n")
+        f.write(shown + "\n")
         f.flush()
         proc = subprocess.run([str(c) for c in cmd], stdout=f, stderr=subprocess.STDOUT, env=env)
     if proc.returncode != 0:
