@@ -1,4 +1,5 @@
-"""``uav_bc`` policy: the BC loss and its padding mask, action bounds, bit-exact reloads."""
+"""``uav_bc`` policy: the BC loss and its padding mask, action bounds, bit-exact reloads, and the
+binned (categorical) head."""
 
 from __future__ import annotations
 
@@ -6,9 +7,12 @@ from pathlib import Path
 
 import pytest
 import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from lerobot.policies.factory import make_pre_post_processors
 from lerobot_policy_uav.configuration_uav_bc import UAVBCConfig
 from lerobot_policy_uav.modeling_uav_bc import UAVBCPolicy, masked_l1_loss
+from lerobot_policy_uav.networks import UAVBinnedActor, UAVNetworkSpec
 from lerobot_policy_uav.processor_uav_bc import make_uav_bc_pre_post_processors
 
 VELOCITY_STATS = {
@@ -173,3 +177,111 @@ def test_sample_and_mean_is_sample_plus_the_deterministic_action(make_config) ->
     expected = policy.actor.sample(batch, generator=torch.Generator().manual_seed(3))
     assert torch.equal(action, expected[0]) and torch.equal(log_prob, expected[1])
     assert torch.equal(mean_action, policy.actor.deterministic(batch))
+
+
+# ---------------------------------------------------------------------- head=bins
+@given(
+    forward=st.floats(0.0, 1.0),
+    yaw=st.floats(-1.0, 1.0),
+    bins=st.tuples(st.integers(2, 9), st.integers(2, 21)),
+)
+@settings(max_examples=200, deadline=None)
+def test_bins_map_each_action_to_the_class_of_the_nearest_centre(
+    forward: float, yaw: float, bins: tuple[int, int]
+) -> None:
+    actor = UAVBinnedActor(UAVNetworkSpec(), forward_bins=bins[0], yaw_bins=bins[1])
+    action = torch.tensor([[forward, yaw]])
+    index = actor.classes(action)
+    # Nearest per component: no other centre is closer than the chosen one on either axis.
+    chosen = actor.centres[index][0]
+    gaps = (actor.centres - action).abs()
+    assert (gaps[:, 0].min() - (chosen[0] - forward).abs()).abs() < 1e-6
+    assert (gaps[:, 1].min() - (chosen[1] - yaw).abs()).abs() < 1e-6
+    # Each centre is its own class, and the box's corners (stop, full turns) are centres.
+    assert torch.equal(actor.classes(actor.centres), torch.arange(bins[0] * bins[1]))
+    corners = torch.tensor([[0.0, -1.0], [0.0, 1.0], [1.0, -1.0], [1.0, 1.0], [0.0, 0.0]])
+    if bins[1] % 2 == 1:  # an odd yaw count has an exact "no turn"
+        assert torch.allclose(actor.centres[actor.classes(corners)], corners)
+
+
+def test_binned_forward_is_the_masked_cross_entropy_of_the_expert_class(make_config) -> None:
+    policy = _policy(make_config, "O4", head="bins", forward_bins=5, yaw_bins=9)
+    pre, _ = make_uav_bc_pre_post_processors(policy.config, VELOCITY_STATS)
+    batch = pre(_raw_batch())
+    loss, info = policy.forward(batch)
+    logits = policy.actor(batch)
+    assert logits.shape == (B, 45)
+    expected = torch.nn.functional.cross_entropy(logits, policy.actor.classes(batch["action"]))
+    torch.testing.assert_close(loss, expected)
+    assert set(info) == {"ce", "accuracy", "l1_forward", "l1_yaw"}
+    padded = dict(batch, action=batch["action"].clone())
+    padded["action_is_pad"] = torch.tensor([True] * 3 + [False] * (B - 3))
+    padded["action"][:3] = torch.tensor([0.0, -1.0])
+    masked, _ = policy.forward(padded)
+    tail = torch.nn.functional.cross_entropy(logits[3:], policy.actor.classes(batch["action"][3:]))
+    torch.testing.assert_close(masked, tail)
+
+
+def test_binned_actions_are_class_centres_inside_the_box(make_config) -> None:
+    policy = _policy(make_config, "O4", head="bins").eval()
+    pre, post = make_uav_bc_pre_post_processors(policy.config, VELOCITY_STATS)
+    batch = pre(_raw_batch())
+    action = post(policy.select_action(batch))
+    centres = policy.actor.centres
+    assert ((action[:, None, :] - centres[None]).abs().sum(-1).min(dim=1).values == 0).all()
+    sampler = _policy(make_config, "O4", head="bins", sample_actions=True).eval()
+    sample, log_p = sampler.actor.sample(batch, generator=torch.Generator().manual_seed(0))
+    assert (log_p <= 0).all() and sample.shape == (B, 2)
+    for a in (action, sample):
+        assert (a[:, 0] >= 0).all() and (a[:, 0] <= 1).all()
+        assert (a[:, 1] >= -1).all() and (a[:, 1] <= 1).all()
+
+
+def test_bins_keep_a_mode_where_regression_averages_left_and_right(make_config) -> None:
+    # The expert turns in place left in some visits of a state and right in others: an L2
+    # regression learns the mean (no turn, i.e. hovering on the spot), the categorical head
+    # one of the two full turns.
+    def fitted(**fields: object) -> torch.Tensor:
+        policy = _policy(make_config, "O4", **fields)
+        pre, _ = make_uav_bc_pre_post_processors(policy.config, VELOCITY_STATS)
+        one = {k: v[:1].expand(2 * B, *v.shape[1:]).clone() for k, v in _raw_batch().items()}
+        one["action"] = torch.tensor([[0.0, 1.0]] * (B + 1) + [[0.0, -1.0]] * (B - 1))
+        batch = pre(one)
+        optimizer = torch.optim.Adam(policy.parameters(), lr=1e-3)
+        for _ in range(80):
+            loss, _ = policy.forward(batch)
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+        with torch.no_grad():
+            return policy.actor.deterministic(batch)[0]
+
+    regression = fitted(loss="l2", action_low=(-0.3, -1.0))
+    assert abs(regression[1].item()) < 0.3
+    binned = fitted(head="bins")
+    assert binned.tolist() == [0.0, 1.0]
+
+
+@pytest.mark.parametrize(
+    ("fields", "message"),
+    [
+        ({"head": "mixture"}, "head must be one of gaussian, bins"),
+        ({"head": "bins", "yaw_bins": 1}, "yaw_bins >= 2"),
+    ],
+)
+def test_bad_head_settings_are_refused(make_config, fields: dict, message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        make_config(**fields)
+
+
+def test_a_binned_checkpoint_reloads_bit_exactly(make_config, tmp_path: Path) -> None:
+    policy = _policy(make_config, "O4", head="bins", yaw_bins=11).eval()
+    pre, post = make_uav_bc_pre_post_processors(policy.config, VELOCITY_STATS)
+    raw = _raw_batch(seed=5)
+    before = post(policy.select_action(pre(dict(raw))))
+    _save(policy, pre, post, tmp_path)
+    config = UAVBCConfig.from_pretrained(tmp_path)
+    assert (config.head, config.yaw_bins) == ("bins", 11)
+    reloaded = UAVBCPolicy.from_pretrained(tmp_path, config=config)
+    pre2, post2 = make_pre_post_processors(config, pretrained_path=str(tmp_path))
+    assert torch.equal(before, post2(reloaded.select_action(pre2(dict(raw)))))

@@ -38,18 +38,20 @@ def _env_observations(observations: str, n: int = 6) -> dict[str, np.ndarray]:
     return {k: np.stack([f[k] for f in frames]) for k in obs}
 
 
-def _bc_checkpoint(observations: str, path: Path) -> Path:
+def _bc_checkpoint(observations: str, path: Path, head: str = "gaussian") -> Path:
     features = dataset_input_features()
     config = UAVBCConfig(
         observations=observations,
         device="cpu",
         input_features={k: v for k, v in features.items() if v.type is not FeatureType.ACTION},
         output_features={k: v for k, v in features.items() if v.type is FeatureType.ACTION},
+        head=head,
     )
     torch.manual_seed(11)
     policy = UAVBCPolicy(config)
-    with torch.no_grad():  # make the weights unlike a fresh init (bias the mean head)
-        policy.actor.mean.bias.add_(torch.tensor([0.3, -0.2]))
+    if head == "gaussian":
+        with torch.no_grad():  # make the weights unlike a fresh init (bias the mean head)
+            policy.actor.mean.bias.add_(torch.tensor([0.3, -0.2]))
     stats = {
         k: {s: torch.as_tensor(v, dtype=torch.float32) for s, v in d.items()}
         for k, d in VELOCITY_STATS.items()
@@ -76,6 +78,12 @@ def test_bc_checkpoint_gives_a_sac_actor_with_bit_identical_actions(
     assert bundle.policy.config.network_spec() == config.network_spec()
     np.testing.assert_array_equal(act(bundle, obs, stochastic=False), expected)
     assert bundle.policy.temperature.item() == pytest.approx(0.01)
+
+
+def test_a_binned_bc_checkpoint_cannot_start_sac(tmp_path: Path) -> None:
+    path = _bc_checkpoint("O4", tmp_path / "bc", head="bins")
+    with pytest.raises(ValueError, match="head=bins checkpoint cannot start SAC"):
+        load_start_policy(path, temperature=0.01, critic_layer_norm=False)
 
 
 def test_uav_sac_checkpoint_loads_through_lerobot_and_flies_in_uav_eval(tmp_path: Path) -> None:

@@ -22,6 +22,8 @@ from lerobot_policy_uav.observations import (
 from uav_lerobot.envs.observations import OBSERVATION_SETS
 from uav_lerobot.sim.spec import DEFAULT_CAMERA
 
+HEADS = ("gaussian", "bins")
+
 
 @PreTrainedConfig.register_subclass("uav_bc")
 @dataclass
@@ -61,6 +63,13 @@ class UAVBCConfig(PreTrainedConfig):
     sample_actions: bool = False
     # BC loss: l1 (the thesis's eq. 5.1; fits a conditional median) or l2 (a conditional mean).
     loss: str = "l1"
+    # Action head: gaussian (the thesis's tanh-Gaussian, trained with `loss`; the one uav_sac
+    # fine-tunes) or bins (a categorical over forward_bins x yaw_bins joint classes spanning the
+    # action box, trained with cross-entropy; it keeps both modes where the expert turns either
+    # way, and acts with the most likely class). docs/bc_policy.md.
+    head: str = "gaussian"
+    forward_bins: int = 5
+    yaw_bins: int = 9
     # Training preset (Adam, no scheduler).
     optimizer_lr: float = 1e-4
     optimizer_weight_decay: float = 0.0
@@ -87,6 +96,13 @@ class UAVBCConfig(PreTrainedConfig):
             )
         if self.loss not in ("l1", "l2"):
             raise ValueError(f"--policy.loss must be l1 or l2, got {self.loss!r}")
+        if self.head not in HEADS:
+            raise ValueError(f"--policy.head must be one of {', '.join(HEADS)}, got {self.head!r}")
+        if self.head == "bins" and min(self.forward_bins, self.yaw_bins) < 2:
+            raise ValueError(
+                "--policy.head=bins needs --policy.forward_bins and --policy.yaw_bins >= 2, got "
+                f"{self.forward_bins} and {self.yaw_bins}"
+            )
         if self.n_obs_steps != 1:
             raise ValueError(
                 f"uav_bc uses one observation step, got n_obs_steps={self.n_obs_steps}"

@@ -30,6 +30,11 @@ class UAVSACConfig(UAVBCConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        if self.head != "gaussian":
+            raise ValueError(
+                f"uav_sac fine-tunes the tanh-Gaussian actor; a --policy.head={self.head} "
+                "checkpoint cannot start SAC (train the BC stage with --policy.head=gaussian)"
+            )
         if self.num_critics < 1:
             raise ValueError(f"--policy.num_critics must be >= 1, got {self.num_critics}")
         if self.temperature_init <= 0:

@@ -1,16 +1,18 @@
-"""The ``uav_bc`` policy: the thesis's actor trained by behaviour cloning (eq. 5.1, L1 loss)."""
+"""The ``uav_bc`` policy: the thesis's actor trained by behaviour cloning (eq. 5.1, L1 loss), or
+the same network with a categorical head over an action grid (``head=bins``)."""
 
 from __future__ import annotations
 
 from typing import Any
 
 import torch
+import torch.nn.functional as F
 from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION
 from torch import Tensor
 
 from lerobot_policy_uav.configuration_uav_bc import UAVBCConfig
-from lerobot_policy_uav.networks import UAVActor
+from lerobot_policy_uav.networks import UAVActor, UAVBinnedActor
 
 ACTION_PAD_KEY = f"{ACTION}_is_pad"
 
@@ -47,13 +49,23 @@ class UAVBCPolicy(PreTrainedPolicy):
         super().__init__(config)
         config.validate_features()
         self.config: UAVBCConfig = config
-        self.actor = UAVActor(
-            config.network_spec(),
-            action_low=config.action_low,
-            action_high=config.action_high,
-            log_std_min=config.log_std_min,
-            log_std_max=config.log_std_max,
-        )
+        self.actor: UAVActor | UAVBinnedActor
+        if config.head == "bins":
+            self.actor = UAVBinnedActor(
+                config.network_spec(),
+                action_low=config.action_low,
+                action_high=config.action_high,
+                forward_bins=config.forward_bins,
+                yaw_bins=config.yaw_bins,
+            )
+        else:
+            self.actor = UAVActor(
+                config.network_spec(),
+                action_low=config.action_low,
+                action_high=config.action_high,
+                log_std_min=config.log_std_min,
+                log_std_max=config.log_std_max,
+            )
 
     def get_optim_params(self) -> Any:
         """All parameters, one group."""
@@ -65,7 +77,11 @@ class UAVBCPolicy(PreTrainedPolicy):
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict[str, float]]:
         """BC loss: L1 (``config.loss``) between the deterministic action and
         ``batch["action"]`` (B, 2), masked by ``action_is_pad`` when present. Logs the
-        per-component loss (forward, yaw) as ``l1_forward`` / ``l1_yaw`` (``l2_...``)."""
+        per-component loss (forward, yaw) as ``l1_forward`` / ``l1_yaw`` (``l2_...``).
+        With ``head=bins``: the cross-entropy of the expert action's class (logged as ``ce``,
+        with the mode's ``accuracy`` and its ``l1_forward`` / ``l1_yaw``)."""
+        if isinstance(self.actor, UAVBinnedActor):
+            return self._binned_loss(batch)
         predicted = self.actor.deterministic(batch)
         loss, per_component = masked_l1_loss(
             predicted, batch[ACTION], batch.get(ACTION_PAD_KEY), self.config.loss
@@ -75,6 +91,31 @@ class UAVBCPolicy(PreTrainedPolicy):
         info = {f"{kind}_forward": detached[0].item(), f"{kind}_yaw": detached[1].item()}
         return loss, info
 
+    def _binned_loss(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict[str, float]]:
+        actor = self.actor
+        logits = actor(batch)
+        target = actor.classes(batch[ACTION])
+        per_sample = F.cross_entropy(logits, target, reduction="none")
+        is_pad = batch.get(ACTION_PAD_KEY)
+        keep = (
+            torch.ones_like(per_sample)
+            if is_pad is None
+            else (~is_pad.reshape(-1).bool()).to(per_sample.dtype)
+        )
+        count = keep.sum().clamp(min=1.0)
+        loss = (per_sample * keep).sum() / count
+        with torch.no_grad():
+            mode = logits.argmax(dim=-1)
+            accuracy = ((mode == target).to(keep.dtype) * keep).sum() / count
+            _, l1 = masked_l1_loss(actor.centres[mode], batch[ACTION], is_pad)
+        info = {
+            "ce": loss.item(),
+            "accuracy": accuracy.item(),
+            "l1_forward": l1[0].item(),
+            "l1_yaw": l1[1].item(),
+        }
+        return loss, info
+
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs: Any) -> Tensor:
         """A one-step chunk ``(B, 1, action_dim)``."""
@@ -82,8 +123,8 @@ class UAVBCPolicy(PreTrainedPolicy):
 
     @torch.no_grad()
     def select_action(self, batch: dict[str, Tensor], **kwargs: Any) -> Tensor:
-        """``(B, action_dim)``: ``tanh(mean)`` rescaled to the box, or a tanh-Gaussian sample
-        when ``config.sample_actions``."""
+        """``(B, action_dim)``: ``tanh(mean)`` rescaled to the box (``head=bins``: the most
+        likely class's centre), or a sample when ``config.sample_actions``."""
         if self.config.sample_actions:
             action, _ = self.actor.sample(batch)
             return action

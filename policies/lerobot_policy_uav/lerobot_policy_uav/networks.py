@@ -10,6 +10,8 @@ twin critics).
 - :class:`UAVActor`: encoder + MLP (256-128, ReLU) + tanh-squashed Gaussian head, actions
   rescaled to the action box (forward [0, 1], yaw rate [-1, 1]).
 
+- :class:`UAVBinnedActor`: the same encoder and MLP with a categorical head over a grid of
+  actions (``uav_bc --policy.head=bins``, for experts whose choices are multimodal).
 - :class:`UAVCritic`: ``uav_sac``'s twin critics: one encoder of the same design, then per
   critic an MLP (256-128) on ``[features, action]`` and a linear Q head (LayerNorm after each
   hidden layer optionally, as RLPD does for demo mixing).
@@ -227,6 +229,72 @@ class UAVActor(nn.Module):
         log_dtanh = 2.0 * (math.log(2.0) - u - F.softplus(-2.0 * u))
         log_prob = (gaussian - log_dtanh - self.action_half_range.log()).sum(dim=-1)
         return self.squash(u), log_prob, self.squash(mean)
+
+
+class UAVBinnedActor(nn.Module):
+    """Encoder + MLP + a categorical head over a grid of actions (``uav_bc --policy.head=bins``).
+
+    The action box is cut into ``forward_bins x yaw_bins`` joint classes whose centres span it,
+    bounds included (so "stop" and "full turn" are exact classes). A categorical head can hold
+    several modes, e.g. "turn left" and "turn right" in the same state, where a regression head
+    learns their mean ("go straight", or in a turn in place: hover). The deterministic action
+    is the most likely class's centre.
+    """
+
+    def __init__(
+        self,
+        spec: UAVNetworkSpec,
+        action_low: Sequence[float] = (0.0, -1.0),
+        action_high: Sequence[float] = (1.0, 1.0),
+        forward_bins: int = 5,
+        yaw_bins: int = 9,
+    ) -> None:
+        super().__init__()
+        if len(action_low) != 2 or len(action_high) != 2:
+            raise ValueError("the binned head needs a 2-D action box (forward, yaw_rate)")
+        if forward_bins < 2 or yaw_bins < 2:
+            raise ValueError(f"need >= 2 bins per component, got {forward_bins} x {yaw_bins}")
+        self.encoder = UAVEncoder(spec)
+        self.trunk = mlp(self.encoder.output_dim, spec.hidden_dims)
+        self.logits = nn.Linear(spec.hidden_dims[-1], forward_bins * yaw_bins)
+        self.forward_bins, self.yaw_bins = forward_bins, yaw_bins
+        # In float64 so that a centre meant to be 0 (stop, no turn) is exactly 0 in float32.
+        forward = torch.linspace(action_low[0], action_high[0], forward_bins, dtype=torch.float64)
+        yaw = torch.linspace(action_low[1], action_high[1], yaw_bins, dtype=torch.float64)
+        grid = torch.stack(torch.meshgrid(forward, yaw, indexing="ij"), dim=-1).reshape(-1, 2)
+        grid = grid.float()
+        self.register_buffer("centres", grid, persistent=False)  # (classes, 2), forward-major
+        self.register_buffer("action_low", torch.tensor(action_low), persistent=False)
+        self.register_buffer(
+            "action_step",
+            (grid[-1] - grid[0]) / torch.tensor([forward_bins - 1, yaw_bins - 1]),
+            persistent=False,
+        )
+
+    def forward(self, inputs: Mapping[str, Tensor]) -> Tensor:
+        """Class logits ``(B, forward_bins * yaw_bins)``, forward-major."""
+        return self.logits(self.trunk(self.encoder(inputs)))
+
+    def classes(self, actions: Tensor) -> Tensor:
+        """``(B,)`` index of the class whose centre is nearest to each action ``(B, 2)``
+        (clamped into the box)."""
+        steps = ((actions - self.action_low) / self.action_step).round().long()
+        f = steps[:, 0].clamp(0, self.forward_bins - 1)
+        y = steps[:, 1].clamp(0, self.yaw_bins - 1)
+        return f * self.yaw_bins + y
+
+    def deterministic(self, inputs: Mapping[str, Tensor]) -> Tensor:
+        """The most likely class's centre, ``(B, 2)``."""
+        return self.centres[self(inputs).argmax(dim=-1)]
+
+    def sample(
+        self, inputs: Mapping[str, Tensor], generator: torch.Generator | None = None
+    ) -> tuple[Tensor, Tensor]:
+        """A class drawn from the head's distribution: its centre ``(B, 2)`` and its
+        log-probability ``(B,)``."""
+        log_p = F.log_softmax(self(inputs), dim=-1)
+        index = torch.multinomial(log_p.exp(), 1, generator=generator).squeeze(-1)
+        return self.centres[index], log_p.gather(1, index[:, None]).squeeze(-1)
 
 
 class UAVCritic(nn.Module):
