@@ -1,12 +1,12 @@
 """Env throughput on this machine: policy steps/s per core and for the batched vector env.
 
-Usage: ``python scripts/bench_env.py [--scene train_1] [--steps 4000]``.
+Usage: ``python scripts/bench_env.py [--scene train_1] [--steps 4000] [--num-envs 8,16]``.
 
 Prints, for one core, policy steps/s with random actions (resets included) for O4 with each
-controller and for O3 (full 48x64 images), the batched vector env's steps/s on 2 cores
-(alternating with one-core rounds), and the cost of the bare primitives of one step (64-ray
-``mj_multiRay`` + 25 MuJoCo substeps + grid update) with the env's O4-ideal rate as a
-fraction of the primitives' limit.
+controller and for O3 (full 48x64 images), the batched vector env's steps/s on 2 cores for
+each of ``--num-envs`` (alternating with one-core rounds), and the cost of the bare primitives
+of one step (64-ray ``mj_multiRay`` + 25 MuJoCo substeps + grid update) with the env's O4-ideal
+rate as a fraction of the primitives' limit.
 """
 
 from __future__ import annotations
@@ -107,7 +107,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scene", default="train_1")
     parser.add_argument("--steps", type=int, default=4000)
-    parser.add_argument("--num-envs", type=int, default=8)
+    parser.add_argument(
+        "--num-envs", default="8,16", help="comma-separated vector env sizes to measure"
+    )
     parser.add_argument(
         "--rounds", type=int, default=5, help="alternating vector / one-core rounds"
     )
@@ -144,22 +146,27 @@ def main() -> None:
     # measured in alternating rounds and each round's ratio is reported.
     # Besides one env alone (the target's baseline), the same vector env stepped on one core
     # (no worker) gives the parallel speed-up of the same workload.
-    ratios, same = [], []
+    sizes = [int(n) for n in args.num_envs.split(",")]
+    ratios: dict[int, list[float]] = {n: [] for n in sizes}
+    same: dict[int, list[float]] = {n: [] for n in sizes}
     for _ in range(args.rounds):
-        one, _ = single_env_rate(args.steps, scene=args.scene, observations="O4")
-        vec = vector_env_rate(args.steps * 2, args.num_envs, 1, scene=args.scene, observations="O4")
-        serial = vector_env_rate(args.steps, args.num_envs, 0, scene=args.scene, observations="O4")
-        ratios.append(vec / one)
-        same.append(vec / serial)
+        for n in sizes:
+            one, _ = single_env_rate(args.steps, scene=args.scene, observations="O4")
+            vec = vector_env_rate(args.steps * 2, n, 1, scene=args.scene, observations="O4")
+            serial = vector_env_rate(args.steps, n, 0, scene=args.scene, observations="O4")
+            ratios[n].append(vec / one)
+            same[n].append(vec / serial)
+            print(
+                f"vector env, {n} envs on 2 cores (this process + 1 worker): {vec:8.0f} "
+                f"steps/s vs one env on one core {one:.0f} = {vec / one:.2f}x, vs the {n} "
+                f"envs on one core {serial:.0f} = {vec / serial:.2f}x"
+            )
+    for n in sizes:
         print(
-            f"vector env, {args.num_envs} envs on 2 cores (this process + 1 worker): {vec:8.0f} "
-            f"steps/s vs one env on one core {one:.0f} = {vec / one:.2f}x, vs the {args.num_envs} "
-            f"envs on one core {serial:.0f} = {vec / serial:.2f}x"
+            f"vector env, {n} envs: median {np.median(ratios[n]):.2f}x one env on one core over "
+            f"{args.rounds} rounds (target >= 1.5x); {np.median(same[n]):.2f}x the same envs "
+            "on one core"
         )
-    print(
-        f"vector env median {np.median(ratios):.2f}x one env on one core over {args.rounds} "
-        f"rounds (target >= 1.5x); {np.median(same):.2f}x the same envs on one core"
-    )
 
 
 if __name__ == "__main__":
