@@ -2,6 +2,7 @@
 
     .venv/bin/python scripts/reproduce.py                        # everything (many hours)
     .venv/bin/python scripts/reproduce.py --stages=data,ablation # some stages
+    .venv/bin/python scripts/reproduce.py --preset=laptop        # 10 starts/scene, 100k RL steps
     .venv/bin/python scripts/reproduce.py --preset=quick         # the same on the tiny scene
 
 See ``uav_lerobot/experiments/reproduce.py`` and the README's results section.

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
 
 from uav_lerobot.data.provenance import write_sidecar
-from uav_lerobot.experiments.reproduce import ReproduceConfig, Reproduction, main
+from uav_lerobot.experiments.reproduce import PRESETS, ReproduceConfig, Reproduction, main
 
 
 def test_trajectory_subsets_go_round_robin_over_scenes_and_keep_augmented_copies(
@@ -29,6 +30,12 @@ def test_trajectory_subsets_go_round_robin_over_scenes_and_keep_augmented_copies
     assert len(repro.trajectory_subset(7)) == 14
     with pytest.raises(ValueError, match="recorded 7"):
         repro.trajectory_subset(8)
+
+
+def test_the_laptop_preset_is_the_full_protocol_on_fewer_starts_and_rl_steps() -> None:
+    full, laptop = PRESETS["full"], PRESETS["laptop"]
+    assert replace(full, eval_starts=10, rl_steps=100_000) == laptop
+    assert ReproduceConfig(preset="laptop").preset == "laptop"
 
 
 def test_bad_options_are_refused() -> None:

@@ -42,13 +42,15 @@ class ReproduceConfig:
     """scripts/reproduce.py: the thesis's BC ablations and SAC vs BC+SAC, staged and cached.
 
     Every stage's outputs go to OUTPUT_DIR/<stage>; rerunning skips what is finished.
-    --preset=quick shrinks everything to the tiny scene (minutes); --preset=full is the thesis.
+    --preset=quick shrinks everything to the tiny scene (minutes); --preset=full is the thesis;
+    --preset=laptop is the full protocol on 10 starts per test scene and 100k RL env steps.
     """
 
     output_dir: Path = Path("outputs/reproduce")
     # Comma-separated stages to run (data, ablation, trajectories, rl, report) or "all".
     stages: str = "all"
-    # full: the thesis's protocol on test_A..C x 60 starts; quick: tiny settings for a smoke run.
+    # full: the thesis's protocol on test_A..C x 60 starts; laptop: the same on 10 starts per
+    # scene and 100k RL env steps; quick: tiny settings for a smoke run.
     preset: str = "full"
     # Torch threads / eval workers (2 cores here).
     workers: int = 2
@@ -104,6 +106,25 @@ PRESETS: dict[str, Preset] = {
         train_scenes="train_1,train_2,train_3",
         eval_scenes="test_A,test_B,test_C",
         eval_starts=None,
+        time_limit_s=1500.0,
+        noise_copies=1,
+        heldout_scene="gen:101",
+    ),
+    # The full protocol, evaluated on 10 of the 60 starts per test scene and with a tenth of the
+    # RL env steps: what a 2-core laptop runs in hours rather than days.
+    "laptop": Preset(
+        recipe="datasets/thesis_expert.yaml",
+        bc_steps=2000,
+        bc_batch=200,
+        observation_sets=("O1", "O2", "O3", "O4", "O5", "O6"),
+        ablation_trajectories=20,
+        trajectory_counts=(5, 10, 15, 20, 25, 30),
+        rl_steps=100_000,
+        rl_prefill=10_000,
+        rl_updates_per_step=0.02,
+        train_scenes="train_1,train_2,train_3",
+        eval_scenes="test_A,test_B,test_C",
+        eval_starts=10,
         time_limit_s=1500.0,
         noise_copies=1,
         heldout_scene="gen:101",
