@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import multiprocessing as mp
+import threading
+from multiprocessing.shared_memory import SharedMemory
+
 import numpy as np
 import pytest
 
 from uav_lerobot.envs.explore_env import ExploreEnv
-from uav_lerobot.envs.vector import BatchedVectorEnv, EnvGroup, StepTable
+from uav_lerobot.envs.vector import BatchedVectorEnv, EnvGroup, StepTable, WorkerError, _worker
 
 KWARGS = {"scene": "tiny", "observations": "O6", "time_limit_s": 2.0}
 
@@ -117,3 +121,67 @@ def test_stacked_infos_match_gymnasium_add_info() -> None:
         assert got[key].dtype == value.dtype, key
         np.testing.assert_array_equal(got[key], value)
     venv.close()
+
+
+def test_a_failed_call_raises_and_leaves_the_pipes_in_step() -> None:
+    venv = BatchedVectorEnv(4, KWARGS, num_workers=1)
+    try:
+        venv.reset(seed=0)
+        with pytest.raises(AttributeError, match="no_such_method"):
+            venv.call("no_such_method")
+        # The workers' failure replies were taken off the pipes: the next commands get their
+        # own replies, in env order.
+        assert venv.call("spawn") == ("train",) * 4
+        obs, _ = venv.reset(seed=[5, 6, 7, 8])
+        single = ExploreEnv(**KWARGS)
+        np.testing.assert_array_equal(obs["occupancy"][3], single.reset(seed=8)[0]["occupancy"])
+        venv.step(np.zeros((4, 2), np.float32))
+    finally:
+        venv.close()
+
+
+def test_a_dead_worker_is_reported_not_waited_for() -> None:
+    venv = BatchedVectorEnv(2, KWARGS, num_workers=1)
+    try:
+        venv.reset(seed=0)
+        venv._procs[0].kill()
+        venv._procs[0].join()
+        with pytest.raises(RuntimeError, match="worker 0 died"):
+            venv.step(np.zeros((2, 2), np.float32))
+    finally:
+        venv.close()
+
+
+def test_a_worker_reports_failures_with_their_traceback() -> None:
+    # A failed command (here a reset onto an unknown scene) is answered with the traceback and
+    # the worker goes on; a failed step is reported the same way, then the worker stops.
+    table = StepTable.probe(ExploreEnv(**KWARGS))
+    arrays, blocks = table.allocate(2)
+    control = SharedMemory(create=True, size=8 * 4)
+    words = np.ndarray((4,), np.int64, buffer=control.buf)
+    words[:] = 0
+    names = dict(zip(table.fields, (b.name for b in blocks), strict=True))
+    names["control"] = control.name
+    parent, child = mp.Pipe()
+    worker = threading.Thread(
+        target=_worker, args=(child, 0, range(1, 2), KWARGS, table, names, 2, 0.001)
+    )
+    worker.start()
+    try:
+        parent.send(("reset", ([0], {"scene": "no_such_scene"})))
+        failed = parent.recv()
+        assert isinstance(failed, WorkerError)
+        assert "unknown scene 'no_such_scene'" in failed.traceback
+        parent.send(("call", ("spawn", ())))
+        assert parent.recv() == ["train"]
+        words[0] = 1  # step 1, but the env was never reset
+        worker.join(timeout=30)
+        assert not worker.is_alive()
+        failed = parent.recv()
+        assert isinstance(failed, WorkerError) and "call reset() first" in failed.traceback
+        assert (words[1], words[2]) == (1, 1)  # step 1 acknowledged, a reply waiting
+    finally:
+        del arrays, words
+        for block in (*blocks, control):
+            block.close()
+            block.unlink()

@@ -32,9 +32,10 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import time
+import traceback
 from collections import deque
-from collections.abc import Iterator
-from contextlib import contextmanager
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from multiprocessing.shared_memory import SharedMemory
@@ -146,6 +147,11 @@ def _copy_rng(source: ExploreEnv, target: ExploreEnv) -> None:
     rng = np.random.Generator(type(source.np_random.bit_generator)())
     rng.bit_generator.state = source.np_random.bit_generator.state
     target._np_random, target._np_random_seed = rng, source.np_random_seed
+
+
+def _call(env: ExploreEnv, name: str, args: tuple[Any, ...]) -> Any:
+    attribute = getattr(env, name)
+    return attribute(*args) if callable(attribute) else attribute
 
 
 class EnvGroup:
@@ -277,11 +283,12 @@ class EnvGroup:
         return changed, finals
 
     def call(self, name: str, args: tuple[Any, ...]) -> list[Any]:
-        """Call method ``name`` on every env (and spare, which is then prepared again)."""
-        results = [getattr(env, name)(*args) for env in self.envs]
-        if self.spares is not None:
+        """Call method ``name`` on every env (and spare, which is then prepared again); an
+        attribute that is not callable is returned as it is (gymnasium's ``call``)."""
+        results = [_call(env, name, args) for env in self.envs]
+        if self.spares is not None and callable(getattr(self.envs[0], name)):
             for k, spare in enumerate(self.spares):
-                getattr(spare, name)(*args)
+                _call(spare, name, args)
                 if self._ready[k] is not None:
                     self._schedule(k)
         return results
@@ -297,6 +304,14 @@ class EnvGroup:
 # pipe, and whether it is asleep on the pipe.
 _SEQ, _ACK, _REPLY, _ASLEEP = 0, 0, 1, 2
 _WAKE_POLL_S = 0.05  # a sleeping worker also looks at the counter this often (a safety net)
+
+
+@dataclass(frozen=True)
+class WorkerError:
+    """What a worker sends back before it stops on an exception: its traceback."""
+
+    worker: int
+    traceback: str
 
 
 def _control_words(buf: Any, num_workers: int) -> np.ndarray:
@@ -318,9 +333,10 @@ def _worker(
     control_block = SharedMemory(name=names["control"])
     control = _control_words(control_block.buf, (len(control_block.buf) // 8 - 1) // 3)
     mine = control[1 + 3 * worker : 4 + 3 * worker]
-    group = EnvGroup(indices, env_kwargs, table, arrays, prepare_resets=True)
-    done = int(control[_SEQ])
+    group: EnvGroup | None = None
     try:
+        group = EnvGroup(indices, env_kwargs, table, arrays, prepare_resets=True)
+        done = int(control[_SEQ])
         while True:
             while control[_SEQ] == done and group.prepare_one():
                 pass
@@ -344,19 +360,29 @@ def _worker(
             cmd, payload = conn.recv()
             if cmd == "wake":
                 continue
-            if cmd == "reset":
-                conn.send(group.reset(*payload))
-            elif cmd == "render":
-                conn.send([env.render() for env in group.envs])
-            elif cmd == "call":
-                conn.send(group.call(*payload))
-            elif cmd == "close":
+            if cmd == "close":
                 conn.send(None)
                 return
+            try:
+                if cmd == "reset":
+                    reply = group.reset(*payload)
+                elif cmd == "render":
+                    reply = [env.render() for env in group.envs]
+                else:
+                    reply = group.call(*payload)
+            except Exception:  # a failed command leaves the envs usable: report it, go on
+                reply = WorkerError(worker, traceback.format_exc())
+            conn.send(reply)
     except (KeyboardInterrupt, EOFError):
         return
+    except Exception:  # a failed step or spare reset: report it, then stop
+        with suppress(OSError, ValueError):
+            conn.send(WorkerError(worker, traceback.format_exc()))
+        mine[_REPLY] = 1
+        mine[_ACK] = control[_SEQ]  # release a main process waiting on this step
     finally:
-        group.close()
+        if group is not None:
+            group.close()
         del arrays, control, mine
         for block in (*blocks, control_block):
             block.close()
@@ -469,6 +495,49 @@ class BatchedVectorEnv(VectorEnv):
             self._extras[i] = extra
             self._stacked_extras = None
 
+    def _recv(self, w: int) -> Any:
+        """Worker ``w``'s next message; ``RuntimeError`` (with the worker's traceback) if it
+        failed or died."""
+        try:
+            message = self._conns[w].recv()
+        except (EOFError, ConnectionError) as e:
+            self._procs[w].join(timeout=1.0)
+            raise RuntimeError(
+                f"vector env worker {w} died (exit code {self._procs[w].exitcode})"
+            ) from e
+        if isinstance(message, WorkerError):
+            raise RuntimeError(f"vector env worker {w} failed:\n{message.traceback}")
+        return message
+
+    def _step_reply(self, w: int) -> Any:
+        """Wait for worker ``w`` to finish the current step; its pickled reply, if it sent one."""
+        self._wait_for(w)
+        words = self._worker_words(w)
+        if not words[_REPLY]:
+            return None
+        words[_REPLY] = 0
+        return self._recv(w)
+
+    def _gather(self, local: Callable[[], Any]) -> tuple[Any, list[Any]]:
+        """Run ``local()`` here while the workers answer the command just sent to them; return
+        its result and theirs. A failure, here or in a worker, is raised once every reply is
+        in, so that none is left on a pipe to be mistaken for the next one."""
+        error: BaseException | None = None
+        result = None
+        try:
+            result = local()
+        except Exception as e:
+            error = e
+        replies = []
+        for w in range(len(self._conns)):
+            try:
+                replies.append(self._recv(w))
+            except RuntimeError as e:
+                error = error or e
+        if error is not None:
+            raise error
+        return result, replies
+
     def _worker_words(self, w: int) -> np.ndarray:
         return self._control[1 + 3 * w : 4 + 3 * w]
 
@@ -480,6 +549,8 @@ class BatchedVectorEnv(VectorEnv):
                 continue
             if time.perf_counter() - checked > 0.5:
                 if not self._procs[w].is_alive():
+                    if self._conns[w].poll():
+                        self._recv(w)  # raises with the worker's traceback
                     raise RuntimeError(
                         f"vector env worker {w} died (exit code {self._procs[w].exitcode})"
                     )
@@ -498,9 +569,11 @@ class BatchedVectorEnv(VectorEnv):
             seeds = list(seed)
         for conn, group in zip(self._conns, self._worker_groups, strict=True):
             conn.send(("reset", ([seeds[i] for i in group], options)))
-        self._apply(self._local.reset([seeds[i] for i in self._local.indices], options))
-        for conn in self._conns:
-            self._apply(conn.recv())
+        local, replies = self._gather(
+            lambda: self._local.reset([seeds[i] for i in self._local.indices], options)
+        )
+        for changed in (local, *replies):
+            self._apply(changed)
         return self._observations(), self._infos()
 
     def step(
@@ -513,13 +586,11 @@ class BatchedVectorEnv(VectorEnv):
         for w, conn in enumerate(self._conns):
             if self._worker_words(w)[_ASLEEP]:
                 conn.send(("wake", None))
-        replies = [self._local.step()]
-        for w, conn in enumerate(self._conns):
-            self._wait_for(w)
-            words = self._worker_words(w)
-            if words[_REPLY]:
-                words[_REPLY] = 0
-                replies.append(conn.recv())
+        try:
+            replies = [self._local.step()]
+        finally:  # even when a local env fails, take the workers' replies off their pipes
+            worker_replies = [self._step_reply(w) for w in range(len(self._conns))]
+        replies += [r for r in worker_replies if r is not None]
         finals: dict[str, Any] = {}
         for changed, ended in replies:
             for i, obs, info in ended:
@@ -537,11 +608,12 @@ class BatchedVectorEnv(VectorEnv):
         )
 
     def call(self, name: str, *args: Any) -> tuple[Any, ...]:
-        """Call method ``name`` on every sub-env and return the results in env order."""
+        """Call method ``name`` on every sub-env and return the results in env order (the
+        value itself for an attribute that is not callable, as gymnasium's ``call``)."""
         for conn in self._conns:
             conn.send(("call", (name, args)))
-        local = self._local.call(name, args)
-        return (*local, *(r for conn in self._conns for r in conn.recv()))
+        local, replies = self._gather(lambda: self._local.call(name, args))
+        return (*local, *(r for reply in replies for r in reply))
 
     def render(self) -> tuple[np.ndarray, ...] | None:
         """Each sub-env's ``render()`` frame."""
@@ -549,8 +621,8 @@ class BatchedVectorEnv(VectorEnv):
             return None
         for conn in self._conns:
             conn.send(("render", None))
-        local = [env.render() for env in self._local.envs]
-        return (*local, *(f for conn in self._conns for f in conn.recv()))
+        local, replies = self._gather(lambda: [env.render() for env in self._local.envs])
+        return (*local, *(f for reply in replies for f in reply))
 
     def close_extras(self, **kwargs: Any) -> None:
         """Stop the workers and free the shared memory."""
@@ -558,7 +630,7 @@ class BatchedVectorEnv(VectorEnv):
             try:
                 conn.send(("close", None))
                 conn.recv()
-            except (BrokenPipeError, EOFError):
+            except (EOFError, OSError):  # the worker is gone already
                 pass
         for proc in self._procs:
             proc.join(timeout=5)
