@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from lerobot.policies.factory import make_pre_post_processors
 from lerobot_policy_uav.configuration_uav_bc import UAVBCConfig
-from lerobot_policy_uav.modeling_uav_bc import UAVBCPolicy, masked_l1_loss
+from lerobot_policy_uav.modeling_uav_bc import UAVBCPolicy, masked_regression_loss
 from lerobot_policy_uav.networks import UAVBinnedActor, UAVNetworkSpec
 from lerobot_policy_uav.processor_uav_bc import make_uav_bc_pre_post_processors
 
@@ -42,15 +42,17 @@ def _policy(make_config, observations: str = "O6", **fields: object) -> UAVBCPol
     return UAVBCPolicy(make_config(observations, **fields))
 
 
-def test_masked_l1_ignores_padded_samples() -> None:
+def test_masked_regression_loss_ignores_padded_samples() -> None:
     predicted = torch.tensor([[0.5, 0.0], [0.0, 0.0], [1.0, 1.0]])
     target = torch.tensor([[0.0, 1.0], [9.0, 9.0], [1.0, 0.0]])
-    loss, per_component = masked_l1_loss(predicted, target, torch.tensor([False, True, False]))
+    loss, per_component = masked_regression_loss(
+        predicted, target, torch.tensor([False, True, False])
+    )
     torch.testing.assert_close(per_component, torch.tensor([0.25, 1.0]))
     torch.testing.assert_close(loss, torch.tensor(0.625))
-    full, _ = masked_l1_loss(predicted, target)
+    full, _ = masked_regression_loss(predicted, target)
     torch.testing.assert_close(full, (predicted - target).abs().mean())
-    empty, _ = masked_l1_loss(predicted, target, torch.ones(3, 1, dtype=torch.bool))
+    empty, _ = masked_regression_loss(predicted, target, torch.ones(3, 1, dtype=torch.bool))
     assert empty.item() == 0.0
 
 

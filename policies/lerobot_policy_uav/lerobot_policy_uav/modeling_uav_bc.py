@@ -17,21 +17,25 @@ from lerobot_policy_uav.networks import UAVActor, UAVBinnedActor
 ACTION_PAD_KEY = f"{ACTION}_is_pad"
 
 
-def masked_l1_loss(
+def masked_mean(values: Tensor, is_pad: Tensor | None = None) -> Tensor:
+    """Mean over the batch (dim 0) of ``values`` ``(B, ...)`` without the padded samples.
+    ``is_pad`` is ``(B,)`` or ``(B, 1)`` booleans (LeRobot's ``action_is_pad``); an all-padded
+    batch gives 0."""
+    if is_pad is None:
+        return values.mean(dim=0)
+    keep = (~is_pad.reshape(-1).bool()).to(values.dtype).reshape(-1, *[1] * (values.dim() - 1))
+    return (values * keep).sum(dim=0) / keep.sum().clamp(min=1.0)
+
+
+def masked_regression_loss(
     predicted: Tensor, target: Tensor, is_pad: Tensor | None = None, kind: str = "l1"
 ) -> tuple[Tensor, Tensor]:
     """Mean L1 (or, with ``kind="l2"``, squared error) over the action components of the
-    non-padded samples: ``(loss, per-component loss (action_dim,))``. ``is_pad`` is ``(B,)`` or
-    ``(B, 1)`` booleans (LeRobot's ``action_is_pad``); padded samples contribute nothing.
-    All-padded batches give 0."""
+    non-padded samples (:func:`masked_mean`): ``(loss, per-component loss (action_dim,))``."""
     if kind not in ("l1", "l2"):
         raise ValueError(f"loss kind must be 'l1' or 'l2', got {kind!r}")
     error = (predicted - target).abs() if kind == "l1" else (predicted - target).pow(2)
-    if is_pad is None:
-        per_component = error.mean(dim=0)
-    else:
-        keep = (~is_pad.reshape(-1).bool()).to(error.dtype).unsqueeze(-1)
-        per_component = (error * keep).sum(dim=0) / keep.sum().clamp(min=1.0)
+    per_component = masked_mean(error, is_pad)
     return per_component.mean(), per_component
 
 
@@ -83,7 +87,7 @@ class UAVBCPolicy(PreTrainedPolicy):
         if isinstance(self.actor, UAVBinnedActor):
             return self._binned_loss(batch)
         predicted = self.actor.deterministic(batch)
-        loss, per_component = masked_l1_loss(
+        loss, per_component = masked_regression_loss(
             predicted, batch[ACTION], batch.get(ACTION_PAD_KEY), self.config.loss
         )
         detached = per_component.detach()
@@ -95,19 +99,12 @@ class UAVBCPolicy(PreTrainedPolicy):
         actor = self.actor
         logits = actor(batch)
         target = actor.classes(batch[ACTION])
-        per_sample = F.cross_entropy(logits, target, reduction="none")
         is_pad = batch.get(ACTION_PAD_KEY)
-        keep = (
-            torch.ones_like(per_sample)
-            if is_pad is None
-            else (~is_pad.reshape(-1).bool()).to(per_sample.dtype)
-        )
-        count = keep.sum().clamp(min=1.0)
-        loss = (per_sample * keep).sum() / count
+        loss = masked_mean(F.cross_entropy(logits, target, reduction="none"), is_pad)
         with torch.no_grad():
             mode = logits.argmax(dim=-1)
-            accuracy = ((mode == target).to(keep.dtype) * keep).sum() / count
-            _, l1 = masked_l1_loss(actor.centres[mode], batch[ACTION], is_pad)
+            accuracy = masked_mean((mode == target).to(loss.dtype), is_pad)
+            _, l1 = masked_regression_loss(actor.centres[mode], batch[ACTION], is_pad)
         info = {
             "ce": loss.item(),
             "accuracy": accuracy.item(),
