@@ -10,7 +10,7 @@ reach the floor, so door openings stay passable.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 
 import numpy as np
@@ -50,6 +50,17 @@ class _Obstacles:
         signed = outside + inside
         nearest = np.argmin(signed, axis=1)
         return signed[np.arange(len(xy)), nearest], nearest
+
+    def subset(self, keep: np.ndarray) -> _Obstacles:
+        """The footprints of indices ``keep`` (the same spaces)."""
+        return replace(
+            self,
+            names=tuple(self.names[i] for i in keep),
+            center=self.center[keep],
+            half=self.half[keep],
+            cos=self.cos[keep],
+            sin=self.sin[keep],
+        )
 
     def in_space(self, xy: np.ndarray) -> np.ndarray:
         """Whether each point lies inside (or on the edge of) some space rectangle."""
@@ -161,14 +172,7 @@ class TrainingSpawnSampler:
                 )
                 keep = np.flatnonzero(gap - np.linalg.norm(obstacles.half, axis=1) < reach + 0.01)
                 if keep.size:
-                    nearby = _Obstacles(
-                        names=tuple(obstacles.names[i] for i in keep),
-                        center=obstacles.center[keep],
-                        half=obstacles.half[keep],
-                        cos=obstacles.cos[keep],
-                        sin=obstacles.sin[keep],
-                        spaces=obstacles.spaces,
-                    )
+                    nearby = obstacles.subset(keep)
             self._rooms.append(_SpawnRoom(space, area, nearby))
         self._min_distance = reach - _EPS
 
