@@ -25,7 +25,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from uav_lerobot.envs.explore_env import ExploreEnv
+from uav_lerobot.envs.observations import observation_space, resolve_observation_keys
 from uav_lerobot.envs.vector import BatchedVectorEnv
 from uav_lerobot.rl import checkpoint as ckpt
 from uav_lerobot.rl.buffer import ReplayBuffer
@@ -174,9 +174,7 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
     # 2. Demos (first: a bad dataset fails before any worker starts), envs, buffer.
     demos = None
     if cfg.offline.repo_id:
-        probe = ExploreEnv(**_env_kwargs(cfg, observations))
-        space = probe.observation_space
-        probe.close()
+        space = observation_space(resolve_observation_keys(observations))  # the env's
         demos = load_demonstrations(cfg.offline.repo_id, cfg.offline.root, space, cfg.progress)
     envs = BatchedVectorEnv(
         cfg.env.num_envs, _env_kwargs(cfg, observations), cfg.env.num_workers, cfg.env.spin_s
