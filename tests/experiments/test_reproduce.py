@@ -57,6 +57,8 @@ def test_quick_reproduction_runs_every_stage_then_skips_them(tmp_path: Path, cap
     report = (out / "report" / "report.md").read_text()
     for heading in ("## Ablation", "## Trajectories", "## RL", "## Stage wall times"):
         assert heading in report
+    assert "python scripts/reproduce.py --preset=quick --stages=data,ablation" in report
+    assert "Preset `quick`; evaluation starts per test scene: 1." in report
     for row in (
         "| O1 | tiny |",
         "| O4 | tiny |",

@@ -111,15 +111,23 @@ def write_report(
     ablation_trajectories: int,
     trajectory_counts: Sequence[int],
     rl_bc_run: Path,
+    preset: str = "full",
+    starts_per_scene: int | None = None,
 ) -> Path:
-    """``OUTPUT/report/report.md`` plus a coverage bar chart per table; returns the markdown."""
+    """``OUTPUT/report/report.md`` plus a coverage bar chart per table; returns the markdown.
+
+    ``preset`` goes into the commands shown; ``starts_per_scene`` (None: all 60) into the
+    header."""
     report = out / "report"
     report.mkdir(parents=True, exist_ok=True)
+    starts = "all 60" if starts_per_scene is None else str(starts_per_scene)
     parts = [
         "# Reproduction of the thesis's experiments\n\n",
+        f"Preset `{preset}`; evaluation starts per test scene: {starts}.\n",
         f"Thesis figures: {THESIS['source']}.\n",
         "Our scenes pair by position (test_A with A, ...): compare orderings and magnitudes.\n\n",
     ]
+    reproduce = f"python scripts/reproduce.py --preset={preset}"
     tables = (
         (
             "ablation",
@@ -137,7 +145,7 @@ def write_report(
     for stage, title, what, runs in tables:
         rows, chart = _bc_rows(runs)
         if rows:
-            command = f"python scripts/reproduce.py --stages=data,{stage}"
+            command = f"{reproduce} --stages=data,{stage}"
             parts.append(_table(title, command, what, stage, rows))
             _write_png(
                 report / f"{stage}_coverage.png",
@@ -175,7 +183,7 @@ def write_report(
         parts.append(
             _table(
                 "RL: SAC vs BC+SAC at equal env steps, frontier baseline",
-                "python scripts/reproduce.py --stages=data,rl",
+                f"{reproduce} --stages=data,rl",
                 "policy",
                 "rl",
                 rl_rows,

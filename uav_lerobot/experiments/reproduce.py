@@ -415,6 +415,8 @@ class Reproduction:
             p.ablation_trajectories,
             p.trajectory_counts,
             self.bc_run("O4", self._all_trajectories()),
+            preset=self.cfg.preset,
+            starts_per_scene=p.eval_starts,
         )
 
 
