@@ -42,6 +42,18 @@ def _policy(make_config, observations: str = "O6", **fields: object) -> UAVBCPol
     return UAVBCPolicy(make_config(observations, **fields))
 
 
+def _fit(policy: UAVBCPolicy, batch: dict[str, torch.Tensor], steps: int) -> torch.Tensor:
+    """Train ``policy`` on ``batch`` alone (Adam, lr 1e-3); its deterministic actions after."""
+    optimizer = torch.optim.Adam(policy.parameters(), lr=1e-3)
+    for _ in range(steps):
+        loss, _ = policy.forward(batch)
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+    with torch.no_grad():
+        return policy.actor.deterministic(batch)
+
+
 def test_masked_regression_loss_ignores_padded_samples() -> None:
     predicted = torch.tensor([[0.5, 0.0], [0.0, 0.0], [1.0, 1.0]])
     target = torch.tensor([[0.0, 1.0], [9.0, 9.0], [1.0, 0.0]])
@@ -157,14 +169,7 @@ def test_a_box_below_zero_forward_lets_regression_reach_a_full_stop(make_config)
         raw = _raw_batch()
         raw["action"][:, 0] = 0.0
         batch = pre(raw)
-        optimizer = torch.optim.Adam(policy.parameters(), lr=1e-3)
-        for _ in range(60):
-            loss, _ = policy.forward(batch)
-            optimizer.zero_grad()
-            loss.backward()
-            optimizer.step()
-        with torch.no_grad():
-            return policy.actor.deterministic(batch)[:, 0]
+        return _fit(policy, batch, steps=60)[:, 0]
 
     assert (fitted_forward((0.0, -1.0)) > 0.0).all()
     assert (fitted_forward((-0.3, -1.0)) <= 0.0).mean(dtype=torch.float32) >= 0.5
@@ -249,14 +254,7 @@ def test_bins_keep_a_mode_where_regression_averages_left_and_right(make_config) 
         one = {k: v[:1].expand(2 * B, *v.shape[1:]).clone() for k, v in _raw_batch().items()}
         one["action"] = torch.tensor([[0.0, 1.0]] * (B + 1) + [[0.0, -1.0]] * (B - 1))
         batch = pre(one)
-        optimizer = torch.optim.Adam(policy.parameters(), lr=1e-3)
-        for _ in range(80):
-            loss, _ = policy.forward(batch)
-            optimizer.zero_grad()
-            loss.backward()
-            optimizer.step()
-        with torch.no_grad():
-            return policy.actor.deterministic(batch)[0]
+        return _fit(policy, batch, steps=80)[0]
 
     regression = fitted(loss="l2", action_low=(-0.3, -1.0))
     assert abs(regression[1].item()) < 0.3

@@ -25,7 +25,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import yaml
@@ -92,43 +92,29 @@ class Preset:
     heldout_scene: str  # uav-finetune's periodic evaluation scene
 
 
+_FULL = Preset(
+    recipe="datasets/thesis_expert.yaml",
+    bc_steps=2000,
+    bc_batch=200,
+    observation_sets=("O1", "O2", "O3", "O4", "O5", "O6"),
+    ablation_trajectories=20,
+    trajectory_counts=(5, 10, 15, 20, 25, 30),
+    rl_steps=1_000_000,
+    rl_prefill=10_000,
+    rl_updates_per_step=0.02,
+    train_scenes="train_1,train_2,train_3",
+    eval_scenes="test_A,test_B,test_C",
+    eval_starts=None,
+    time_limit_s=1500.0,
+    noise_copies=1,
+    heldout_scene="gen:101",
+)
+
 PRESETS: dict[str, Preset] = {
-    "full": Preset(
-        recipe="datasets/thesis_expert.yaml",
-        bc_steps=2000,
-        bc_batch=200,
-        observation_sets=("O1", "O2", "O3", "O4", "O5", "O6"),
-        ablation_trajectories=20,
-        trajectory_counts=(5, 10, 15, 20, 25, 30),
-        rl_steps=1_000_000,
-        rl_prefill=10_000,
-        rl_updates_per_step=0.02,
-        train_scenes="train_1,train_2,train_3",
-        eval_scenes="test_A,test_B,test_C",
-        eval_starts=None,
-        time_limit_s=1500.0,
-        noise_copies=1,
-        heldout_scene="gen:101",
-    ),
+    "full": _FULL,
     # The full protocol, evaluated on 10 of the 60 starts per test scene and with a tenth of the
     # RL env steps: what a 2-core laptop runs in hours rather than days.
-    "laptop": Preset(
-        recipe="datasets/thesis_expert.yaml",
-        bc_steps=2000,
-        bc_batch=200,
-        observation_sets=("O1", "O2", "O3", "O4", "O5", "O6"),
-        ablation_trajectories=20,
-        trajectory_counts=(5, 10, 15, 20, 25, 30),
-        rl_steps=100_000,
-        rl_prefill=10_000,
-        rl_updates_per_step=0.02,
-        train_scenes="train_1,train_2,train_3",
-        eval_scenes="test_A,test_B,test_C",
-        eval_starts=10,
-        time_limit_s=1500.0,
-        noise_copies=1,
-        heldout_scene="gen:101",
-    ),
+    "laptop": replace(_FULL, eval_starts=10, rl_steps=100_000),
     "quick": Preset(
         recipe={
             "description": "reproduce.py --preset=quick: two short frontier flights in tiny",
