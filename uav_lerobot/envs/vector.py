@@ -502,12 +502,13 @@ class BatchedVectorEnv(VectorEnv):
             message = self._conns[w].recv()
         except (EOFError, ConnectionError) as e:
             self._procs[w].join(timeout=1.0)
-            raise RuntimeError(
-                f"vector env worker {w} died (exit code {self._procs[w].exitcode})"
-            ) from e
+            raise self._died(w) from e
         if isinstance(message, WorkerError):
             raise RuntimeError(f"vector env worker {w} failed:\n{message.traceback}")
         return message
+
+    def _died(self, w: int) -> RuntimeError:
+        return RuntimeError(f"vector env worker {w} died (exit code {self._procs[w].exitcode})")
 
     def _step_reply(self, w: int) -> Any:
         """Wait for worker ``w`` to finish the current step; its pickled reply, if it sent one."""
@@ -551,9 +552,7 @@ class BatchedVectorEnv(VectorEnv):
                 if not self._procs[w].is_alive():
                     if self._conns[w].poll():
                         self._recv(w)  # raises with the worker's traceback
-                    raise RuntimeError(
-                        f"vector env worker {w} died (exit code {self._procs[w].exitcode})"
-                    )
+                    raise self._died(w)
                 checked = time.perf_counter()
 
     # ------------------------------------------------------------------ gym API

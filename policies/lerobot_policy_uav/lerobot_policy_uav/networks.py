@@ -264,7 +264,6 @@ class UAVBinnedActor(nn.Module):
         grid = torch.stack(torch.meshgrid(forward, yaw, indexing="ij"), dim=-1).reshape(-1, 2)
         grid = grid.float()
         self.register_buffer("centres", grid, persistent=False)  # (classes, 2), forward-major
-        self.register_buffer("action_low", torch.tensor(action_low), persistent=False)
         self.register_buffer(
             "action_step",
             (grid[-1] - grid[0]) / torch.tensor([forward_bins - 1, yaw_bins - 1]),
@@ -278,7 +277,7 @@ class UAVBinnedActor(nn.Module):
     def classes(self, actions: Tensor) -> Tensor:
         """``(B,)`` index of the class whose centre is nearest to each action ``(B, 2)``
         (clamped into the box)."""
-        steps = ((actions - self.action_low) / self.action_step).round().long()
+        steps = ((actions - self.centres[0]) / self.action_step).round().long()
         f = steps[:, 0].clamp(0, self.forward_bins - 1)
         y = steps[:, 1].clamp(0, self.yaw_bins - 1)
         return f * self.yaw_bins + y
