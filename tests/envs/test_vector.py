@@ -59,9 +59,12 @@ def test_vector_env_equals_single_envs(num_workers: int) -> None:
         venv.close()
 
 
-def test_prepared_resets_start_the_same_episodes_as_resetting() -> None:
+@pytest.mark.parametrize("steps_per_stage", [None, 4])
+def test_prepared_resets_start_the_same_episodes_as_resetting(steps_per_stage: int | None) -> None:
     # Spares prepared in idle time must start exactly the episode a reset would, episode after
-    # episode: here every spare is prepared before each step, so every autoreset is a swap.
+    # episode. With every stage run before each step every autoreset is a swap of a finished
+    # spare; with one stage every 4 steps, episodes also end while their spare is halfway
+    # through its reset (which the autoreset finishes), and a call() restarts a spare's reset.
     num_envs, steps, seed = 2, 30, 11
     rng = np.random.default_rng(1)
     actions = rng.uniform([0, -1], [1, 1], size=(steps, num_envs, 2)).astype(np.float32)
@@ -70,19 +73,51 @@ def test_prepared_resets_start_the_same_episodes_as_resetting() -> None:
     arrays, _ = table.allocate(num_envs, shared=False)
     group = EnvGroup(range(num_envs), KWARGS, table, arrays, prepare_resets=True)
     group.reset([seed + i for i in range(num_envs)], None)
-    swaps = 0
+    swaps = finished_halfway = restarts = 0
     for t in range(steps):
         for i in range(num_envs):
             for key in table.obs_keys:
                 np.testing.assert_array_equal(arrays[f"obs/{key}"][i], reference[i][t][key])
-        while group.prepare_one():
-            pass
-        before = list(group.envs)
+        if steps_per_stage is None:
+            while group.prepare_stage():
+                pass
+        elif t % steps_per_stage == 0:  # a spare reset spans several steps
+            group.prepare_stage()
+            if group._preparing is not None and t % 5 == 2:
+                group.call("render", ())
+                assert group._preparing is None
+                restarts += 1
+        before, halfway = list(group.envs), group._preparing
         arrays["action"][:] = actions[t]
         _, finals = group.step()
-        swaps += sum(a is not b for a, b in zip(before, group.envs, strict=True))
-        assert len(finals) == sum(a is not b for a, b in zip(before, group.envs, strict=True))
-    assert swaps >= 3 * num_envs  # 8-step episodes: every env started three more
+        swapped = sum(a is not b for a, b in zip(before, group.envs, strict=True))
+        swaps += swapped
+        if halfway is not None and halfway[0] in [i for i, _, _ in finals]:
+            finished_halfway += 1
+        if steps_per_stage is None:
+            assert len(finals) == swapped
+    assert swaps >= (3 * num_envs if steps_per_stage is None else 1)  # 8-step episodes
+    assert finished_halfway >= (0 if steps_per_stage is None else 1)
+    assert restarts >= (0 if steps_per_stage is None else 1)
+
+
+def test_reset_in_stages_pauses_and_returns_what_reset_returns() -> None:
+    staged, plain = ExploreEnv(**KWARGS), ExploreEnv(**KWARGS)
+    stages = staged.reset_in_stages(seed=4)
+    pauses = 0
+    while True:
+        try:
+            next(stages)
+            pauses += 1
+        except StopIteration as done:
+            obs, info = done.value
+            break
+    assert pauses == 2
+    expected_obs, expected_info = plain.reset(seed=4)
+    for key, value in expected_obs.items():
+        np.testing.assert_array_equal(obs[key], value)
+    assert info["coverage"] == expected_info["coverage"] > 0
+    np.testing.assert_array_equal(info["pose"], expected_info["pose"])
 
 
 def test_no_spares_when_steps_draw_random_numbers() -> None:
@@ -92,7 +127,7 @@ def test_no_spares_when_steps_draw_random_numbers() -> None:
     group = EnvGroup(range(1), kwargs, table, arrays, prepare_resets=True)
     assert group.spares is None
     group.reset([0], None)
-    assert not group.prepare_one()
+    assert not group.prepare_stage()
 
 
 def test_vector_env_rejects_bad_arguments() -> None:

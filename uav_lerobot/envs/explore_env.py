@@ -9,7 +9,7 @@ asks for them.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Generator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -230,6 +230,20 @@ class ExploreEnv(gym.Env):
 
         ``options`` may hold ``scene`` (one of the env's scenes or any scene name) and ``spawn``.
         """
+        stages = self.reset_in_stages(seed=seed, options=options)
+        while True:
+            try:
+                next(stages)
+            except StopIteration as done:
+                return done.value
+
+    def reset_in_stages(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> Generator[None, None, tuple[dict[str, np.ndarray], dict[str, Any]]]:
+        """:meth:`reset` as a generator that pauses between its costly parts (placing the
+        drone ~0.13 ms, the first scan ~0.2 ms, the first observation ~0.07 ms here) and
+        returns reset's result, so a caller can do other work in between (the vector env's
+        spare resets, docs/simulator.md). Exhaust it before using the env again."""
         super().reset(seed=seed)
         options = options or {}
         name = options.get("scene")
@@ -243,8 +257,10 @@ class ExploreEnv(gym.Env):
         room = rt.room_index(x, y)
         self._episode = EpisodeState(current_room=room, rooms_seen={room} if room >= 0 else set())
         self._trajectory = [(x, y)]
+        yield
         self._sense()
         self._new_cells = 0  # the first scan is free: it earns no reward
+        yield
         return self._observation(), self._info()
 
     def step(

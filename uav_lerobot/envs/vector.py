@@ -34,7 +34,7 @@ import os
 import time
 import traceback
 from collections import deque
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Generator, Iterator
 from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
@@ -160,11 +160,13 @@ class EnvGroup:
     Runs inside a worker process, or in the main process. Non-numeric info entries are reported
     only when they differ from what was last reported.
 
-    With ``prepare_resets``, each env has a spare twin that :meth:`prepare_one` resets, in idle
-    time, to the episode the env's next autoreset would start (same generator state, so the
-    same spawn, bit for bit). When the episode ends, :meth:`step` swaps the two instead of
-    resetting: a reset (~0.3 ms, 1.5 steps) no longer holds up the other processes in the
-    lock-step. Only for envs whose steps draw no random numbers (no sensor noise).
+    With ``prepare_resets``, each env has a spare twin that :meth:`prepare_stage` resets, in
+    idle time, to the episode the env's next autoreset would start (same generator state, so
+    the same spawn, bit for bit). When the episode ends, :meth:`step` swaps the two instead of
+    resetting: a reset (~0.4 ms, 2 steps) no longer holds up the other processes in the
+    lock-step. The spare reset runs one stage (:meth:`ExploreEnv.reset_in_stages`, at most
+    ~0.2 ms) per call, so idle time that ends mid-reset is overrun by a stage, not a reset.
+    Only for envs whose steps draw no random numbers (no sensor noise).
     """
 
     def __init__(
@@ -181,6 +183,7 @@ class EnvGroup:
         self.spares = [ExploreEnv(**env_kwargs) for _ in indices] if prepare_resets else None
         self._ready: list[tuple[dict, dict] | None] = [None] * len(indices)
         self._pending: deque[int] = deque()
+        self._preparing: tuple[int, Generator[None, None, tuple[dict, dict]]] | None = None
         self.table = table
         self.arrays = arrays
         self._obs_columns = {key: arrays[f"obs/{key}"] for key in table.obs_keys}
@@ -222,6 +225,7 @@ class EnvGroup:
         """Reset every env; return the (env index, other infos) that changed."""
         changed = []
         self._pending.clear()
+        self._preparing = None
         for k, env in enumerate(self.envs):
             obs, info = env.reset(seed=seeds[k], options=options)
             self._schedule(k)
@@ -236,18 +240,31 @@ class EnvGroup:
             self._ready[k] = None
             self._pending.append(k)
 
-    def prepare_one(self) -> bool:
-        """Prepare one pending spare; False when none is pending."""
-        if not self._pending:
-            return False
-        k = self._pending.popleft()
-        spare = self.spares[k]
-        _copy_rng(self.envs[k], spare)
-        self._ready[k] = spare.reset()
+    def prepare_stage(self) -> bool:
+        """Run the next stage of a pending spare's reset; False when none is pending."""
+        if self._preparing is None:
+            if not self._pending:
+                return False
+            k = self._pending.popleft()
+            _copy_rng(self.envs[k], self.spares[k])
+            self._preparing = (k, self.spares[k].reset_in_stages())
+        k, stages = self._preparing
+        try:
+            next(stages)
+        except StopIteration as done:
+            self._ready[k] = done.value
+            self._preparing = None
         return True
+
+    def _finish_preparing(self) -> None:
+        """Run the spare reset in progress to its end."""
+        while self._preparing is not None:
+            self.prepare_stage()
 
     def _autoreset(self, k: int) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """Start env ``k``'s next episode: swap in its prepared spare, else reset it."""
+        if self._preparing is not None and self._preparing[0] == k:
+            self._finish_preparing()  # the rest of a started spare reset costs less than a reset
         ready = self._ready[k]
         if ready is None:
             if k in self._pending:
@@ -287,6 +304,9 @@ class EnvGroup:
         attribute that is not callable is returned as it is (gymnasium's ``call``)."""
         results = [_call(env, name, args) for env in self.envs]
         if self.spares is not None and callable(getattr(self.envs[0], name)):
+            if self._preparing is not None:  # a spare halfway through its reset starts again
+                self._pending.appendleft(self._preparing[0])
+                self._preparing = None
             for k, spare in enumerate(self.spares):
                 _call(spare, name, args)
                 if self._ready[k] is not None:
@@ -338,7 +358,7 @@ def _worker(
         group = EnvGroup(indices, env_kwargs, table, arrays, prepare_resets=True)
         done = int(control[_SEQ])
         while True:
-            while control[_SEQ] == done and group.prepare_one():
+            while control[_SEQ] == done and group.prepare_stage():
                 pass
             idle_since = time.perf_counter()
             while control[_SEQ] == done and time.perf_counter() - idle_since < spin_s:
@@ -546,7 +566,7 @@ class BatchedVectorEnv(VectorEnv):
         """Spin until worker ``w`` has finished step ``self._seq``; fail if it died."""
         words, checked = self._worker_words(w), time.perf_counter()
         while words[_ACK] != self._seq:
-            if self._local.prepare_one():
+            if self._local.prepare_stage():
                 continue
             if time.perf_counter() - checked > 0.5:
                 if not self._procs[w].is_alive():
