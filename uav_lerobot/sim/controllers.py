@@ -93,19 +93,34 @@ def _place_level(data: mujoco.MjData, qadr: int, x: float, y: float, z: float, y
     data.qpos[qadr : qadr + 7] = (x, y, z, math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
 
 
-def _check_scene(scene: CompiledScene, drone: DroneSpec, clock: SimClock) -> None:
-    """Refuse a drone or clock that differs from the one the model was compiled with."""
-    m = scene.model
-    if abs(m.opt.timestep - clock.physics_dt) > 1e-12:
-        raise ValueError(f"clock.physics_dt={clock.physics_dt} but the model has {m.opt.timestep}")
-    if abs(m.body_mass[scene.drone_body_id] - drone.mass) > 1e-9:
-        raise ValueError(
-            f"drone.mass={drone.mass} but the model's drone weighs "
-            f"{m.body_mass[scene.drone_body_id]}"
-        )
+class _FreeJointDrone:
+    """What both controllers share: the scene's model, the drone and clock it was compiled with
+    (others are refused), and the drone's free-joint addresses."""
+
+    def __init__(self, scene: CompiledScene, drone: DroneSpec, clock: SimClock) -> None:
+        m = scene.model
+        body = scene.drone_body_id
+        if abs(m.opt.timestep - clock.physics_dt) > 1e-12:
+            raise ValueError(
+                f"clock.physics_dt={clock.physics_dt} but the model has {m.opt.timestep}"
+            )
+        if abs(m.body_mass[body] - drone.mass) > 1e-9:
+            raise ValueError(
+                f"drone.mass={drone.mass} but the model's drone weighs {m.body_mass[body]}"
+            )
+        self.model = m
+        self.drone = drone
+        self.clock = clock
+        self._qadr = int(m.jnt_qposadr[m.body_jntadr[body]])
+        self._vadr = int(m.jnt_dofadr[m.body_jntadr[body]])
+
+    def _place_at_rest(self, data: mujoco.MjData, x: float, y: float, yaw: float) -> None:
+        """Place the drone level (yaw only) at flight height, at rest."""
+        _place_level(data, self._qadr, x, y, self.drone.flight_height, yaw)
+        data.qvel[self._vadr : self._vadr + 6] = 0.0
 
 
-class IdealController:
+class IdealController(_FreeJointDrone):
     """The thesis's ideal controller: exact kinematic following of the commanded velocity.
 
     Per policy step of duration ``T``: ``v = forward * max_forward_speed``,
@@ -134,15 +149,10 @@ class IdealController:
         clock: SimClock = DEFAULT_CLOCK,
         always_simulate: bool = False,
     ) -> None:
-        _check_scene(scene, drone, clock)
+        super().__init__(scene, drone, clock)
         m = scene.model
-        self.model = m
-        self.drone = drone
-        self.clock = clock
         self.always_simulate = always_simulate
         body = scene.drone_body_id
-        self._qadr = int(m.jnt_qposadr[m.body_jntadr[body]])
-        self._vadr = int(m.jnt_dofadr[m.body_jntadr[body]])
         self._weight = float(m.body_mass[body]) * -float(m.opt.gravity[2])
         self._dv_threshold = CONTACT_FORCE_THRESHOLD * clock.physics_dt / float(m.body_mass[body])
         self._margin = drone.circumradius + 0.02
@@ -195,8 +205,7 @@ class IdealController:
 
     def reset(self, data: mujoco.MjData, x: float, y: float, yaw: float) -> None:
         """Place the drone level at flight height, at rest, with gravity cancelled."""
-        _place_level(data, self._qadr, x, y, self.drone.flight_height, yaw)
-        data.qvel[self._vadr : self._vadr + 6] = 0.0
+        self._place_at_rest(data, x, y, yaw)
         data.qfrc_applied[self._vadr + 2] = self._weight
         mujoco.mj_forward(self.model, data)
 
@@ -284,7 +293,7 @@ class QuadrotorGains:
         return gravity * math.tan(self.max_tilt)
 
 
-class QuadrotorController:
+class QuadrotorController(_FreeJointDrone):
     """Dynamic quadrotor flown by a geometric SE(3) controller (Lee, Leok, McClamroch 2010).
 
     Each 10 ms substep reads the state, computes the desired force ``F = m (a_cmd + g e3)`` from
@@ -303,15 +312,10 @@ class QuadrotorController:
         clock: SimClock = DEFAULT_CLOCK,
         gains: QuadrotorGains = QuadrotorGains(),  # noqa: B008 - frozen dataclass
     ) -> None:
-        _check_scene(scene, drone, clock)
+        super().__init__(scene, drone, clock)
         m = scene.model
-        self.model = m
-        self.drone = drone
-        self.clock = clock
         self.gains = gains
         body = scene.drone_body_id
-        self._qadr = int(m.jnt_qposadr[m.body_jntadr[body]])
-        self._vadr = int(m.jnt_dofadr[m.body_jntadr[body]])
         self._mass = float(m.body_mass[body])
         self._inertia = tuple(float(i) for i in m.body_inertia[body])
         self._gravity = -float(m.opt.gravity[2])
@@ -322,8 +326,7 @@ class QuadrotorController:
 
     def reset(self, data: mujoco.MjData, x: float, y: float, yaw: float) -> None:
         """Place the drone level at flight height, at rest, rotors at hover thrust."""
-        _place_level(data, self._qadr, x, y, self.drone.flight_height, yaw)
-        data.qvel[self._vadr : self._vadr + 6] = 0.0
+        self._place_at_rest(data, x, y, yaw)
         data.ctrl[self._act] = self._mass * self._gravity / 4
         self._yaw_ref = yaw
         mujoco.mj_forward(self.model, data)
