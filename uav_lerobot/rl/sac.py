@@ -105,22 +105,31 @@ def bc_loss(deterministic: Tensor, action: Tensor, demo_rows: int) -> Tensor | N
     return F.mse_loss(deterministic[-demo_rows:], action[-demo_rows:])
 
 
-def sac_losses(
-    policy: Any, batch: Mapping[str, Any], gamma: float = 0.99, target_entropy: float = -2.0
-) -> SACLosses:
-    """All three losses of ``batch`` (``observation``, ``next_observation``: canonical inputs;
-    ``action``, ``reward``, ``terminated``), without stepping anything."""
-    obs = batch["observation"]
-    critic, features, q = critic_loss(
+def batch_critic_loss(
+    policy: Any, batch: Mapping[str, Any], gamma: float
+) -> tuple[Tensor, Tensor, Tensor]:
+    """:func:`critic_loss` of a batch (``observation``, ``next_observation``: canonical inputs;
+    ``action``, ``reward``, ``terminated``)."""
+    return critic_loss(
         policy,
-        obs,
+        batch["observation"],
         batch["action"],
         batch["reward"],
         batch["next_observation"],
         batch["terminated"],
         gamma,
     )
-    actor, temperature, log_prob, _ = actor_losses(policy, obs, features, target_entropy)
+
+
+def sac_losses(
+    policy: Any, batch: Mapping[str, Any], gamma: float = 0.99, target_entropy: float = -2.0
+) -> SACLosses:
+    """All three losses of ``batch`` (as :func:`batch_critic_loss` reads it), without stepping
+    anything."""
+    critic, features, q = batch_critic_loss(policy, batch, gamma)
+    actor, temperature, log_prob, _ = actor_losses(
+        policy, batch["observation"], features, target_entropy
+    )
     return SACLosses(
         critic,
         actor,
@@ -184,21 +193,12 @@ class SACUpdater:
 
         Raises :class:`NonFiniteLossError` before applying a NaN/inf loss."""
         policy, hp = self.policy, self.hp
-        obs = batch["observation"]
-        critic, features, q = critic_loss(
-            policy,
-            obs,
-            batch["action"],
-            batch["reward"],
-            batch["next_observation"],
-            batch["terminated"],
-            hp.gamma,
-        )
+        critic, features, q = batch_critic_loss(policy, batch, hp.gamma)
         _check("critic", critic)
         self._step(self.critic_optimizer, critic, self._online)
 
         actor, temperature, log_prob, deterministic = actor_losses(
-            policy, obs, features, hp.target_entropy
+            policy, batch["observation"], features, hp.target_entropy
         )
         bc = bc_loss(deterministic, batch["action"], int(batch.get("demo_rows", 0)))
         if bc is not None and hp.bc_weight > 0:
