@@ -92,7 +92,7 @@ def test_prepared_resets_start_the_same_episodes_as_resetting(steps_per_stage: i
         _, finals = group.step()
         swapped = sum(a is not b for a, b in zip(before, group.envs, strict=True))
         swaps += swapped
-        if halfway is not None and halfway[0] in [i for i, _, _ in finals]:
+        if halfway is not None and group.indices[halfway[0]] in [i for i, _, _ in finals]:
             finished_halfway += 1
         if steps_per_stage is None:
             assert len(finals) == swapped

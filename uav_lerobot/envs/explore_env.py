@@ -243,7 +243,8 @@ class ExploreEnv(gym.Env):
         """:meth:`reset` as a generator that pauses between its costly parts (placing the
         drone ~0.13 ms, the first scan ~0.2 ms, the first observation ~0.07 ms here) and
         returns reset's result, so a caller can do other work in between (the vector env's
-        spare resets, docs/simulator.md). Exhaust it before using the env again."""
+        spare resets, :class:`uav_lerobot.envs.vector.EnvGroup`). Exhaust it before using the
+        env again."""
         super().reset(seed=seed)
         options = options or {}
         name = options.get("scene")
