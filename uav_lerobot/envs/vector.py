@@ -499,12 +499,12 @@ class BatchedVectorEnv(VectorEnv):
         return {key: self._arrays[f"obs/{key}"].copy() for key in self._table.obs_keys}
 
     def _infos(self) -> dict[str, Any]:
-        present = self._arrays["info_present"]
+        present = self._arrays["info_present"].T.copy()  # (key, env): one copy for all masks
+        reported = present.any(axis=1).tolist()
         infos: dict[str, Any] = {}
         for slot, key in enumerate(self._table.info_keys):
-            mask = present[:, slot].copy()
-            if mask.any():
-                infos[key], infos[f"_{key}"] = self._arrays[f"info/{key}"].copy(), mask
+            if reported[slot]:
+                infos[key], infos[f"_{key}"] = self._arrays[f"info/{key}"].copy(), present[slot]
         if self._stacked_extras is None:
             self._stacked_extras = _stack_infos(self._extras) if any(self._extras) else {}
         infos.update({key: value.copy() for key, value in self._stacked_extras.items()})

@@ -13,11 +13,11 @@ from __future__ import annotations
 
 import math
 
-import cv2
 import numpy as np
 
 from uav_lerobot.mapping.cells import NUM_MAP_CLASSES, CellState, MapClass
 from uav_lerobot.mapping.grid import GridSpec
+from uav_lerobot.mapping.kernels import gather_crop
 from uav_lerobot.sim.spec import DEFAULT_DRONE
 
 #: Map class of each cell state (indexed by :class:`CellState` code).
@@ -30,9 +30,9 @@ _STATE_TO_CLASS[CellState.OCCUPIED] = MapClass.OCCUPIED
 class EgocentricMapper:
     """Cuts heading-aligned crops out of a world grid of geometry ``spec`` (module docstring).
 
-    Offsets are precomputed, so a call is one rotation of two offset vectors, one gather from a
-    window copied around the drone and one class look-up. The window is reused between calls:
-    share a mapper between threads only with a lock.
+    Offsets are precomputed, so a call is one compiled loop
+    (:func:`~uav_lerobot.mapping.kernels.gather_crop`) that rotates two offset vectors and reads
+    each crop cell's class from the grid. A mapper holds no per-call state.
     """
 
     def __init__(
@@ -50,7 +50,6 @@ class EgocentricMapper:
         # Window of world cells around the drone that holds every sample of any rotation.
         self._radius = math.ceil(size / 2 * cell * math.sqrt(2) / spec.resolution) + 2
         side = 2 * self._radius + 1
-        self._window = np.zeros((side, side), dtype=np.uint8)
         # Sample positions are int32 fixed point in the window's frame.
         self._bits = 30 - side.bit_length()
         self._fixed_one = float(1 << self._bits)
@@ -77,50 +76,29 @@ class EgocentricMapper:
             raise ValueError(f"states have shape {states.shape}, the grid is {spec.shape}")
         gx = (x - spec.origin[0]) / spec.resolution
         gy = (y - spec.origin[1]) / spec.resolution
-        rad = self._radius
-        row0, col0 = math.floor(gy) - rad, math.floor(gx) - rad
-        side = self._window.shape[0]
-        r_lo, r_hi = max(row0, 0), min(row0 + side, spec.ny)
-        c_lo, c_hi = max(col0, 0), min(col0 + side, spec.nx)
-        window = self._window
-        if r_lo != row0 or c_lo != col0 or r_hi != row0 + side or c_hi != col0 + side:
-            window.fill(int(CellState.UNKNOWN))
-        if r_lo < r_hi and c_lo < c_hi:
-            window[r_lo - row0 : r_hi - row0, c_lo - col0 : c_hi - col0] = states[
-                r_lo:r_hi, c_lo:c_hi
-            ]
+        row0 = math.floor(gy) - self._radius
+        col0 = math.floor(gx) - self._radius
         # yaw = quarter turns + a residual in [-pi/4, pi/4): positions are outer sums of a row
         # and a column vector, and a quarter turn of yaw only swaps and reverses the two, so it
         # turns the crop exactly.
         quarters = math.floor(yaw / (math.pi / 2) + 0.5)
         phi = yaw - quarters * (math.pi / 2)
-        c, s = math.cos(phi), math.sin(phi)
         one = self._fixed_one
-        off = self._offsets
-        # World (cells, fixed point, window frame) = drone + forward * (c, s) + left * (-s, c).
-        fwd_x = (off * c + (gx - col0) * one).astype(np.int32)
-        fwd_y = (off * s + (gy - row0) * one).astype(np.int32)
-        left_x = (off * -s).astype(np.int32)
-        left_y = (off * c).astype(np.int32)
-        q = quarters % 4
-        if q == 0:
-            (row_x, row_y), (col_x, col_y) = (fwd_x, fwd_y), (left_x, left_y)
-        elif q == 1:
-            (row_x, row_y), (col_x, col_y) = (left_x, left_y), (fwd_x[::-1], fwd_y[::-1])
-        elif q == 2:
-            (row_x, row_y), (col_x, col_y) = (
-                (fwd_x[::-1], fwd_y[::-1]),
-                (left_x[::-1], left_y[::-1]),
-            )
-        else:
-            (row_x, row_y), (col_x, col_y) = (left_x[::-1], left_y[::-1]), (fwd_x, fwd_y)
-        ix = row_x[:, None] + col_x[None, :]
-        ix >>= self._bits
-        iy = row_y[:, None] + col_y[None, :]
-        iy >>= self._bits
-        iy *= side
-        iy += ix
-        out = cv2.LUT(window.take(iy.astype(np.intp)), _STATE_TO_CLASS)
+        out = np.empty((self.size, self.size), dtype=np.uint8)
+        gather_crop(
+            states,
+            self._offsets,
+            math.cos(phi),
+            math.sin(phi),
+            (gx - col0) * one,
+            (gy - row0) * one,
+            quarters % 4,
+            self._bits,
+            row0,
+            col0,
+            _STATE_TO_CLASS,
+            out,
+        )
         out[self._agent] = int(MapClass.AGENT)
         return out
 

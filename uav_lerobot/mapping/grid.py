@@ -13,11 +13,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from uav_lerobot.mapping.cells import CellState
+from uav_lerobot.mapping.kernels import trace_ray_fan
 from uav_lerobot.scenes.schema import FloorPlan
 from uav_lerobot.sim.spec import DEFAULT_CAMERA
 
 # Plain ints: comparing arrays with IntEnum members takes a slow path in NumPy.
-_UNKNOWN, _FREE, _OCCUPIED = int(CellState.UNKNOWN), int(CellState.FREE), int(CellState.OCCUPIED)
+_UNKNOWN = int(CellState.UNKNOWN)
 
 
 @dataclass(frozen=True)
@@ -123,13 +124,7 @@ class OccupancyGrid:
         self._buf = np.zeros(height * self._width, dtype=np.uint8)
         self._explorable = np.zeros(height * self._width, dtype=bool)
         self._explorable.reshape(height, self._width)[p : p + spec.ny, p : p + spec.nx] = explorable
-        self._mark = np.zeros(height * self._width, dtype=np.intp)
-        self._arange = np.arange(64 * (n_samples + 2), dtype=np.intp)
-        # Row j (0..n): sample numbers 0..n-1 clamped at j (samples past a ray's end repeat its
-        # last one), then a column for the ray's end point (0 here, set per call).
-        k = np.arange(n_samples + 1, dtype=np.int32)
-        self._clamped = np.zeros((n_samples + 1, n_samples + 1), dtype=np.int32)
-        self._clamped[:, :n_samples] = np.minimum(k[None, :-1], k[:, None])
+        self._n_samples = n_samples
         self._observed = 0
         grid = self._buf.reshape(height, self._width)[p : p + spec.ny, p : p + spec.nx]
         grid.flags.writeable = False
@@ -188,48 +183,23 @@ class OccupancyGrid:
         gy = (y - spec.origin[1]) / spec.resolution
         if not (0.0 <= gx < spec.nx and 0.0 <= gy < spec.ny):
             raise ValueError(f"ray origin ({x}, {y}) lies outside the grid")
-        hits = np.asarray(hits, dtype=bool)
-        r = np.minimum(np.asarray(ranges, dtype=np.float64), max_range)
-        np.maximum(r, 0.0, out=r)
         angles = np.asarray(world_angles, dtype=np.float64)
-        c, s = np.cos(angles), np.sin(angles)
-        # Samples 0..j with j*step <= r: a sample exactly at the end lies in the end cell, which
-        # the end point itself frees or occupies (hits first, and FREE never overwrites them).
-        k = self._clamped.take((r * (1.0 / self._step)).astype(np.intp), axis=0)
-        # Fixed point: a sample step (half a cell) is (c, s) / 2 cells, scaled by 2**bits.
-        bits = self._bits
-        half = float(1 << (bits - 1))
-        gx += self._pad
-        gy += self._pad
-        iy = k * (s * half).astype(np.int32)[:, None]
-        iy += int(gy * 2 * half)
-        iy >>= bits
-        ix = np.multiply(k, (c * half).astype(np.int32)[:, None], out=k)
-        ix += int(gx * 2 * half)
-        ix >>= bits
-        iy *= self._width
-        iy += ix
-        flat = iy.astype(np.intp)
-        # End points, in floating point.
-        r *= 1.0 / spec.resolution
-        end_flat = (s * r + gy).astype(np.intp)
-        end_flat *= self._width
-        end_flat += (c * r + gx).astype(np.intp)
-        np.copyto(flat[:, -1], end_flat, where=~hits)  # a ray without hit frees its end cell
-        buf = self._buf
-        hit_flat = end_flat[hits]
-        hit_new = hit_flat[buf[hit_flat] == _UNKNOWN]
-        buf[hit_flat] = _OCCUPIED
-        free_new = flat.ravel()
-        free_new = free_new[buf[free_new] == _UNKNOWN]
-        buf[free_new] = _FREE
-        new = np.concatenate((hit_new, free_new))
-        new = new[self._explorable[new]]
-        # Count distinct cells: of the duplicates of a cell, exactly one keeps its mark.
-        if new.size > self._arange.size:
-            self._arange = np.arange(2 * new.size, dtype=np.intp)
-        order = self._arange[: new.size]
-        self._mark[new] = order
-        count = int(np.count_nonzero(self._mark[new] == order))
+        count = trace_ray_fan(
+            self._buf,
+            self._explorable,
+            np.cos(angles),
+            np.sin(angles),
+            np.asarray(ranges, dtype=np.float64),
+            np.asarray(hits, dtype=bool),
+            float(max_range),
+            gx + self._pad,
+            gy + self._pad,
+            1.0 / self._step,
+            1.0 / spec.resolution,
+            float(1 << (self._bits - 1)),
+            self._bits,
+            self._width,
+            self._n_samples,
+        )
         self._observed += count
         return count

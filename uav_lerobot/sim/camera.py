@@ -16,6 +16,7 @@ import math
 from dataclasses import dataclass
 
 import mujoco
+import numba
 import numpy as np
 
 from uav_lerobot.scenes.mjcf import SCENE_GROUP, CompiledScene
@@ -31,6 +32,35 @@ class LineScan:
     semantic: np.ndarray  # (W,) uint8 class ids, UNKNOWN where no hit
     ranges: np.ndarray  # (W,) float32 Euclidean range (m), clipped to max_range
     hit: np.ndarray  # (W,) bool
+
+
+@numba.njit(cache=True, nogil=True)
+def _ray_results(
+    geomid: np.ndarray,
+    dist: np.ndarray,
+    cos: np.ndarray,
+    classes: np.ndarray,
+    max_range: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(depth, semantic, ranges, hit) of a cast: a hit is a geom within ``max_range``; z-depth
+    is range x ``cos``; rays without a hit read ``max_range`` and the last entry of ``classes``
+    (UNKNOWN)."""
+    n = geomid.shape[0]
+    depth = np.empty(n, np.float32)
+    semantic = np.empty(n, np.uint8)
+    ranges = np.empty(n, np.float32)
+    hit = np.empty(n, np.bool_)
+    for i in range(n):
+        hit[i] = geomid[i] >= 0 and dist[i] <= max_range
+        if hit[i]:
+            ranges[i] = dist[i]
+            depth[i] = dist[i] * cos[i]
+            semantic[i] = classes[geomid[i]]
+        else:
+            ranges[i] = max_range
+            depth[i] = max_range
+            semantic[i] = classes[-1]
+    return depth, semantic, ranges, hit
 
 
 class _RayBatch:
@@ -108,11 +138,7 @@ class RayCamera:
             batch.n,
             max_range,
         )
-        hit = (batch.geomid >= 0) & (batch.dist <= max_range)
-        ranges = np.where(hit, batch.dist, max_range).astype(np.float32)
-        depth = np.where(hit, batch.dist * batch.cos, max_range).astype(np.float32)
-        semantic = np.where(hit, self._classes[batch.geomid], np.uint8(SemanticClass.UNKNOWN))
-        return depth, semantic.astype(np.uint8, copy=False), ranges, hit
+        return _ray_results(batch.geomid, batch.dist, batch.cos, self._classes, max_range)
 
     def cast_line(self, data: mujoco.MjData, x: float, y: float, z: float, yaw: float) -> LineScan:
         """The principal row (elevation 0): depth, semantic, range and hit per column."""
