@@ -180,9 +180,12 @@ class CropFrontierPilot:
 class WindowFrontierPilot:
     """Frontier viewpoints planned on the world grid inside the crop's disk, by path price."""
 
-    def __init__(self, radius: float = 4.5, min_view: float = 0.5, narrow: float = 0.55) -> None:
+    def __init__(
+        self, radius: float = 4.5, min_view: float = 0.5, narrow: float = 0.55, tie: float = 0.0
+    ) -> None:
         self.profile = CostProfile()
         self.radius, self.min_view, self.narrow = radius, min_view, narrow
+        self.tie = tie  # s: of the viewpoints this close to the cheapest, take the one ahead
         self.wall = WallFollower()
 
     def act(self, env: ExploreEnv, obs: dict[str, np.ndarray]) -> np.ndarray:
@@ -203,6 +206,13 @@ class WindowFrontierPilot:
             distance = np.hypot(view[:, 0] - start[0], view[:, 1] - start[1]) * res
             score = np.where(np.isfinite(price) & (distance >= self.min_view), price, np.inf)
             i = int(np.argmin(score))
+            if math.isfinite(score[i]) and self.tie > 0:
+                near = np.flatnonzero(score <= score[i] + self.tie)
+                bearing = np.abs(
+                    np.arctan2(view[near, 0] - start[0], view[near, 1] - start[1]) - yaw
+                )
+                bearing = np.minimum(bearing % (2 * np.pi), -bearing % (2 * np.pi))
+                i = int(near[int(np.argmin(bearing))])
             if math.isfinite(score[i]):
                 path = np.array(
                     descend(field, costs, tuple(view[i]), np.isfinite(costs))[::-1], float
@@ -224,13 +234,15 @@ class WindowFrontierPilot:
 PILOTS = {"crop": CropFrontierPilot, "wall": WallFollower, "window": WindowFrontierPilot}
 
 
-def fly(job: tuple[str, str, int | str, int]) -> tuple[str, int | str, float, bool, float, float]:
+def fly(
+    job: tuple[str, str, int | str, int, float],
+) -> tuple[str, int | str, float, bool, float, float]:
     """One episode of ``pilot`` on ``scene`` from ``spawn``: (scene, spawn, coverage %,
     collided, time s, share of steps with forward = 0)."""
-    pilot_name, scene, spawn, seed = job
+    pilot_name, scene, spawn, seed, tie = job
     env = ExploreEnv(scene=scene, observations="O4", spawn=spawn)
     obs, info = env.reset(seed=seed)
-    pilot = PILOTS[pilot_name]()
+    pilot = WindowFrontierPilot(tie=tie) if pilot_name == "window" else PILOTS[pilot_name]()
     steps = stops = 0
     while True:
         action = pilot.act(env, obs)
@@ -254,9 +266,18 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--pilot", choices=sorted(PILOTS), default="window")
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument(
+        "--tie",
+        type=float,
+        default=0.0,
+        help="window: among viewpoints within this many seconds of the cheapest, take the one "
+        "most nearly ahead (0: the cheapest)",
+    )
     args = parser.parse_args()
-    jobs = [(args.pilot, f"train_{k}", "train", 1000 + i) for k in (1, 2, 3) for i in range(2)]
-    jobs += [(args.pilot, f"test_{s}", start, 0) for s in "ABC" for start in (0, 31)]
+    jobs = [
+        (args.pilot, f"train_{k}", "train", 1000 + i, args.tie) for k in (1, 2, 3) for i in range(2)
+    ]
+    jobs += [(args.pilot, f"test_{s}", start, 0, args.tie) for s in "ABC" for start in (0, 31)]
     with mp.Pool(args.workers) as pool:
         results = pool.map(fly, jobs)
     for scene, spawn, coverage, collided, time_s, stops in results:

@@ -5,8 +5,8 @@ codes at resolution ``res``:
 
 * :func:`planning_states` fills unknown pin-holes left between diverging rays;
 * :func:`clearance_map` is the distance from each cell centre to the nearest blocked cell centre
-  (``cv2.distanceTransform``, exact Euclidean); the expert blocks every cell that is not FREE,
-  so unseen wall corners count as walls;
+  (:func:`~uav_lerobot.mapping.distance.distance_to_closed`, exact Euclidean); the expert
+  blocks every cell that is not FREE, so unseen wall corners count as walls;
 * :func:`step_costs` turns it into the cost (seconds) of entering each cell: infinite where the
   drone may not be (closer to a blocked cell than the inflation radius), shaped by a
   :class:`CostProfile` (keep to the middle of passages, or hug the walls);
@@ -27,6 +27,7 @@ import cv2
 import numpy as np
 
 from uav_lerobot.mapping.cells import CellState
+from uav_lerobot.mapping.distance import distance_to_closed
 
 _UNKNOWN, _FREE, _OCCUPIED = int(CellState.UNKNOWN), int(CellState.FREE), int(CellState.OCCUPIED)
 _CROSS = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
@@ -90,10 +91,10 @@ def planning_states(states: np.ndarray) -> np.ndarray:
 def clearance_map(blocked: np.ndarray, resolution: float) -> np.ndarray:
     """``(ny, nx)`` float32: metres from each cell centre to the nearest ``blocked`` cell centre
     (``inf`` everywhere when nothing is blocked)."""
-    open_ = (~blocked).view(np.uint8)
+    open_ = ~blocked
     if open_.all():
         return np.full(blocked.shape, np.inf, dtype=np.float32)
-    dist = cv2.distanceTransform(open_, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    dist = distance_to_closed(open_)
     dist *= resolution
     return dist
 

@@ -17,6 +17,7 @@ from functools import lru_cache
 import cv2
 import numpy as np
 
+from uav_lerobot.mapping.distance import distance_to_closed
 from uav_lerobot.mapping.grid import GridSpec
 from uav_lerobot.scenes.geometry import Box, scene_boxes
 from uav_lerobot.scenes.schema import FloorPlan
@@ -81,7 +82,7 @@ def _explorable(plan: FloorPlan, spec: GridSpec, flight_height: float) -> np.nda
     cells = open_cells.astype(np.uint8)
     # Distance (cells, centre to centre) to the nearest closed cell; the obstacle surface can be
     # up to half a cell nearer.
-    dist = cv2.distanceTransform(cells, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    dist = distance_to_closed(cells)
     fits = (dist - 0.5) * spec.resolution >= DEFAULT_DRONE.circumradius
     n_labels, labels = cv2.connectedComponents(cells, connectivity=4)
     fitting = np.bincount(labels[fits], minlength=n_labels)
