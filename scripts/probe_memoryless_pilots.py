@@ -38,6 +38,7 @@ from uav_lerobot.experts.planning import (
     wavefront,
 )
 from uav_lerobot.mapping.cells import CellState, MapClass
+from uav_lerobot.sim.controllers import wrap_angle
 
 CROP_CELL = 0.15  # m, the egocentric crop's cell
 _CROSS = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]], dtype=np.uint8)
@@ -47,10 +48,6 @@ _CROP_TO_STATE[MapClass.AGENT] = CellState.FREE
 _CROP_TO_STATE[MapClass.OCCUPIED] = CellState.OCCUPIED
 _CROP_TO_STATE[MapClass.FREE] = CellState.FREE
 _CROP_TO_STATE[MapClass.UNKNOWN] = CellState.UNKNOWN
-
-
-def _wrap(angle: float) -> float:
-    return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
 def _speed_cap(env: ExploreEnv) -> float:
@@ -222,7 +219,7 @@ class WindowFrontierPilot:
                 narrow = float(clear[start]) < self.narrow
                 far = np.flatnonzero(np.hypot(px - x, py - y) >= (0.35 if narrow else 0.6))
                 j = far[0] if far.size else len(path) - 1
-                error = _wrap(math.atan2(py[j] - y, px[j] - x) - yaw)
+                error = wrap_angle(math.atan2(py[j] - y, px[j] - x) - yaw)
                 speed = max(0.0, 1.0 - abs(error) / (0.25 if narrow else 1.0))
                 if narrow:
                     speed = min(speed, 0.5)
