@@ -26,8 +26,12 @@ setup: $(STAMP)
 demo: $(STAMP)
 	$(VENV)/bin/uav-demo
 
+# Two test processes (pytest-xdist): the suite is mostly single-threaded CLIs and rollouts,
+# so the second core halves its wall time; TEST_WORKERS=0 runs it in one process.
+TEST_WORKERS ?= 2
+
 test: $(STAMP)
-	$(PY) -m pytest tests
+	$(PY) -m pytest tests -n $(TEST_WORKERS) --dist worksteal
 
 bench: $(STAMP)
 	$(PY) scripts/bench_env.py

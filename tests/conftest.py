@@ -191,7 +191,7 @@ def uav_bc_training_run(
     recorded_tiny_dataset: Path, tmp_path_factory: pytest.TempPathFactory
 ) -> TrainingRun:
     """A real ``lerobot-train --policy.type=uav_bc`` run (O4, 30 steps, batch 16) on
-    :func:`recorded_tiny_dataset`, run once per session."""
+    :func:`recorded_tiny_dataset`, run once per session (per pytest-xdist worker)."""
     work = tmp_path_factory.mktemp("train")
     output_dir = work / "out"
     log = run_cli(
