@@ -1,19 +1,23 @@
 """Probe: memoryless scripted pilots whose actions depend on what a policy sees (docs/dagger.md).
 
 Usage: ``python scripts/probe_memoryless_pilots.py --pilot=window [--workers 2]``. Flies 12
-episodes (2 random spawns on each training floor, starts 0 and 31 of each test floor) and
-prints coverage, collision, time and the share of steps with forward = 0 for each, then the
-means. The pilots keep no state between steps, so a policy of the same observation could copy
-them exactly (``crop``, ``wall``) or up to the crop's rotation and resampling (``window``):
+episodes (2 random spawns on each training floor, starts 0 and 31 of each test floor; more with
+``--train-spawns`` and ``--starts``) and prints coverage, collision, time and the share of steps
+with forward = 0 for each, then the means. The pilots keep no state between steps, so a policy
+of the same observation could copy them exactly (``crop``, ``wall``) or up to the crop's
+rotation and resampling (``window``, ``window_frontier``):
 
 - ``crop``: frontier viewpoints planned on the 64 x 64 egocentric crop; it turns in place to
   face a frontier whose viewpoint it stands on;
 - ``wall``: follows the wall on its left (crop) and turns right at walls ahead (depth line);
 - ``window``: frontier viewpoints planned on the drone's world grid inside the 4.5 m disk the
   crop always contains, priced by path cost only, at least 0.5 m away; the wall follower when
-  none is reachable.
+  none is reachable (session 6);
+- ``window_frontier``: the library's memoryless pilot (``uav_lerobot/experts/window.py``,
+  session 7), which adds a simulated scan to decide when to turn and look, and a clear-line
+  test for viewpoints.
 
-An experiment, not a library pilot: docs/dagger.md holds its results and what they lack.
+The first four are experiments; docs/dagger.md holds their results and what they lack.
 """
 
 from __future__ import annotations
@@ -22,7 +26,6 @@ import argparse
 import math
 import multiprocessing as mp
 
-import cv2
 import numpy as np
 
 from uav_lerobot.envs.explore_env import ExploreEnv
@@ -37,12 +40,11 @@ from uav_lerobot.experts.planning import (
     viewpoints,
     wavefront,
 )
+from uav_lerobot.experts.window import CROP_CELL, WallFollower, frontier_cells
+from uav_lerobot.experts.window import WindowFrontierPilot as LibraryWindowPilot
 from uav_lerobot.mapping.cells import CellState, MapClass
 from uav_lerobot.sim.controllers import wrap_angle
 
-CROP_CELL = 0.15  # m, the egocentric crop's cell
-_CROSS = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]], dtype=np.uint8)
-_SQUARE = np.ones((3, 3), dtype=np.uint8)
 _CROP_TO_STATE = np.zeros(4, dtype=np.uint8)
 _CROP_TO_STATE[MapClass.AGENT] = CellState.FREE
 _CROP_TO_STATE[MapClass.OCCUPIED] = CellState.OCCUPIED
@@ -59,25 +61,6 @@ def _speed_cap(env: ExploreEnv) -> float:
     )
 
 
-def _frontier_cells(states: np.ndarray, unseeable: np.ndarray, min_cells: int = 3) -> np.ndarray:
-    """``(n, 2)`` FREE cells next to an UNKNOWN cell that is neither ``unseeable`` nor beside an
-    OCCUPIED one, in 8-connected clusters of at least ``min_cells``."""
-    occupied = (states == CellState.OCCUPIED).view(np.uint8)
-    open_unknown = (states == CellState.UNKNOWN) & ~unseeable
-    open_unknown &= ~cv2.dilate(occupied, _SQUARE).view(bool)
-    frontier = (states == CellState.FREE) & cv2.dilate(open_unknown.view(np.uint8), _CROSS).view(
-        bool
-    )
-    if frontier.any():
-        _, labels, stats, _ = cv2.connectedComponentsWithStats(
-            frontier.view(np.uint8), connectivity=8
-        )
-        big = stats[:, cv2.CC_STAT_AREA] >= min_cells
-        big[0] = False
-        frontier = big[labels]
-    return np.argwhere(frontier)
-
-
 def _plan(
     states: np.ndarray,
     start: tuple[int, int],
@@ -91,7 +74,7 @@ def _plan(
     clear = clearance_map(states != CellState.FREE, resolution)
     costs = step_costs(clear, profile, resolution)
     field = wavefront(costs, start)
-    cells = _frontier_cells(states, np.zeros_like(states, bool) if unseeable is None else unseeable)
+    cells = frontier_cells(states, np.zeros_like(states, bool) if unseeable is None else unseeable)
     if not cells.size:
         return costs, field, clear, cells, np.zeros(0), np.zeros((0, 2), dtype=int)
     free = states == CellState.FREE
@@ -108,33 +91,15 @@ def _plan(
     return costs, field, clear, cells, price, view
 
 
-class WallFollower:
-    """Keeps the nearest wall on its left at ``distance`` m; turns right in place at walls ahead."""
+class WallPilot:
+    """The library's wall follower (it reads the observation only)."""
 
-    def __init__(self, distance: float = 0.6, gain: float = 1.5, window: float = 0.5) -> None:
-        self.distance, self.gain, self.window = distance, gain, window
-        n, centre = 64, 31.5
-        rows, cols = np.mgrid[0:n, 0:n]
-        self._forward = (centre - rows) * CROP_CELL
-        self._left = (centre - cols) * CROP_CELL
+    def __init__(self) -> None:
+        self.wall = WallFollower()
 
     def act(self, env: ExploreEnv, obs: dict[str, np.ndarray]) -> np.ndarray:
         """``(forward, yaw rate)`` from the crop and the depth line."""
-        occupied = obs["occupancy"] == MapClass.OCCUPIED
-        depth = obs["depth_line"]
-        ahead = float(depth[22:42].min())
-        f, lft = self._forward, self._left
-        beside = occupied & (lft > 0.2) & (lft < 1.2) & (np.abs(f) < self.window)
-        behind = occupied & (lft > 0.0) & (lft < 1.7) & (f > -2.0) & (f <= -self.window)
-        speed = max(0.2, min(1.0, ahead - 0.9))
-        if ahead < 0.9:
-            return np.array([0.0, -1.0], np.float32)
-        if beside.any():
-            yaw = self.gain * (float(lft[beside].min()) - self.distance)
-            return np.array([speed, np.clip(yaw, -1.0, 1.0)], np.float32)
-        if behind.any():  # the wall ended: round the corner
-            return np.array([0.4, 0.8], np.float32)
-        return np.array([speed, 0.0], np.float32)
+        return self.wall.act(obs)
 
 
 class CropFrontierPilot:
@@ -225,10 +190,15 @@ class WindowFrontierPilot:
                     speed = min(speed, 0.5)
                 yaw_rate = float(np.clip(2.0 * error, -1, 1))
                 return np.array([min(speed, _speed_cap(env)), yaw_rate], np.float32)
-        return self.wall.act(env, obs)
+        return self.wall.act(obs)
 
 
-PILOTS = {"crop": CropFrontierPilot, "wall": WallFollower, "window": WindowFrontierPilot}
+PILOTS = {
+    "crop": CropFrontierPilot,
+    "wall": WallPilot,
+    "window": WindowFrontierPilot,
+    "window_frontier": LibraryWindowPilot,
+}
 
 
 def fly(
@@ -259,7 +229,7 @@ def fly(
 
 
 def main() -> None:
-    """Fly the 12 episodes with the chosen pilot and print the figures."""
+    """Fly the episodes with the chosen pilot and print the figures."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--pilot", choices=sorted(PILOTS), default="window")
     parser.add_argument("--workers", type=int, default=2)
@@ -270,11 +240,18 @@ def main() -> None:
         help="window: among viewpoints within this many seconds of the cheapest, take the one "
         "most nearly ahead (0: the cheapest)",
     )
+    parser.add_argument(
+        "--train-spawns", type=int, default=2, help="random spawns per training floor"
+    )
+    parser.add_argument("--starts", default="0,31", help="comma-separated test-floor starts")
     args = parser.parse_args()
+    starts = [int(s) for s in args.starts.split(",")]
     jobs = [
-        (args.pilot, f"train_{k}", "train", 1000 + i, args.tie) for k in (1, 2, 3) for i in range(2)
+        (args.pilot, f"train_{k}", "train", 1000 + i, args.tie)
+        for k in (1, 2, 3)
+        for i in range(args.train_spawns)
     ]
-    jobs += [(args.pilot, f"test_{s}", start, 0, args.tie) for s in "ABC" for start in (0, 31)]
+    jobs += [(args.pilot, f"test_{s}", start, 0, args.tie) for s in "ABC" for start in starts]
     with mp.Pool(args.workers) as pool:
         results = pool.map(fly, jobs)
     for scene, spawn, coverage, collided, time_s, stops in results:

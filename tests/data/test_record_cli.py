@@ -268,6 +268,23 @@ def test_frontier_episode(tmp_path: Path) -> None:
     assert ds.num_episodes == 1 and len(ds) == prov["steps"] and prov["final_coverage"] > 0
 
 
+def test_window_frontier_episode(tmp_path: Path) -> None:
+    root = tmp_path / "ds"
+    args = [
+        "--expert=window_frontier",
+        "--scene=tiny",
+        "--repo-id=local/cli",
+        f"--root={root}",
+        "--seed=0",
+        "--progress=false",
+    ]
+    assert main(args) == 0
+    (prov,) = episode_provenance(root)
+    assert (prov["expert"], prov["pilot"]) == ("window_frontier", "window_frontier")
+    assert prov["success"] and prov["end"] == "terminated" and not prov["collided"], prov
+    assert load(root).num_episodes == 1
+
+
 def test_dagger_options_are_checked(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     base = [*SHORT, "--repo-id=local/cli", f"--root={tmp_path / 'ds'}", "--time-limit-s=1"]
     assert main([*base, "--beta=0.5"]) == 2

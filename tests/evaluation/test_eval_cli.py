@@ -43,7 +43,7 @@ def test_unknown_scene_is_reported(capsys, tmp_path):
 
 def test_unknown_policy_is_reported(capsys, tmp_path):
     err = _error(capsys, "--policy=ppo", "--scenes=tiny", f"--output-dir={tmp_path}")
-    assert "unknown policy 'ppo'" in err and "frontier, random" in err
+    assert "unknown policy 'ppo'" in err and "frontier, window_frontier, random" in err
 
 
 @pytest.mark.parametrize("starts", ["0", "9", "-3"])
@@ -99,6 +99,6 @@ def test_help_explains_the_flags():
         "--workers",
         "--record_repo_id",
         "--output_dir",
-        "frontier, random",
+        "window_frontier (memoryless), random",
     ):
         assert flag in out

@@ -19,7 +19,7 @@ from uav_lerobot.evaluation.config import EvalConfig, PolicyArgs, plan_evaluatio
 from uav_lerobot.evaluation.pipeline import evaluate
 
 CLI = [sys.executable, "-m", "uav_lerobot.evaluation.cli"]
-POLICIES = "random,frontier"
+POLICIES = "random,frontier,window_frontier"
 SUMMARY_KEYS = {
     "n_episodes",
     "coverage_mean",

@@ -18,7 +18,7 @@ SECONDS = 20.0
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("policy", ["reactive", "frontier"])
+@pytest.mark.parametrize("policy", ["reactive", "frontier", "window_frontier"])
 def test_cli_live_rollout_saves_the_episode(policy: str, tmp_path: Path) -> None:
     out = tmp_path / "rollout.rrd"
     cmd = [

@@ -34,7 +34,7 @@ from uav_lerobot.experts.dagger import DAggerPilot
 
 logger = logging.getLogger(__name__)
 
-SCRIPTED_EXPERTS = ("frontier", "reactive")
+SCRIPTED_EXPERTS = ("frontier", "window_frontier", "reactive")
 TELEOP_EXPERTS = ("gamepad", "keyboard")
 #: ``--expert`` values; ``frontier_challenging`` is ``frontier`` with ``--mode=challenging``.
 EXPERTS = (*SCRIPTED_EXPERTS, "frontier_challenging", *TELEOP_EXPERTS)
@@ -62,7 +62,8 @@ class RecordConfig:
     --repo-id=local/uav_dagger
     """
 
-    # Pilot: frontier | frontier_challenging | reactive (scripted) | gamepad | keyboard (human).
+    # Pilot: frontier | frontier_challenging | window_frontier | reactive (scripted) | gamepad |
+    # keyboard (human). window_frontier keeps no memory: its labels follow from the O4 inputs.
     expert: str = "frontier"
     # Frontier expert mode: standard | challenging (frontier_challenging sets it).
     mode: str = "standard"
@@ -186,14 +187,18 @@ def load_recipe(path: str | Path) -> Recipe:
 
 
 def make_pilot(expert: str, mode: str = "standard", seed: int | None = None) -> Pilot:
-    """A pilot for ``expert`` (``frontier``, ``frontier_challenging``, ``reactive``,
-    ``gamepad``, ``keyboard``); experts are imported only when asked for."""
+    """A pilot for ``expert`` (``frontier``, ``frontier_challenging``, ``window_frontier``,
+    ``reactive``, ``gamepad``, ``keyboard``); experts are imported only when asked for."""
     expert, mode = _canonical_expert(expert, mode)
     try:
         if expert == "frontier":
             from uav_lerobot.experts.frontier import FrontierExpert
 
             return FrontierExpert(mode=mode, seed=seed)
+        if expert == "window_frontier":
+            from uav_lerobot.experts.window import WindowFrontierPilot
+
+            return WindowFrontierPilot()
         if expert == "reactive":
             from uav_lerobot.experts.reactive import ReactiveWanderer
 

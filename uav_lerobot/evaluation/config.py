@@ -24,7 +24,8 @@ def _split(value: str | None) -> list[str]:
 class PolicyArgs:
     """Which policies to evaluate (several are compared side by side)."""
 
-    # Built-in baselines, comma-separated: frontier, random. `--policy=frontier,random` works too.
+    # Built-in baselines, comma-separated: frontier, window_frontier (memoryless), random.
+    # `--policy=frontier,random` works too.
     # Default: frontier when no --policy.path is given.
     name: str | None = None
     # LeRobot checkpoint folder(s) (`pretrained_model/` of type uav_bc or uav_sac); repeat the

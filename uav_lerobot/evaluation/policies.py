@@ -23,7 +23,7 @@ if TYPE_CHECKING:
     from uav_lerobot.experts.base import Pilot
 
 #: Built-in baselines accepted by ``--policy``.
-BUILTIN_POLICIES: tuple[str, ...] = ("frontier", "random")
+BUILTIN_POLICIES: tuple[str, ...] = ("frontier", "window_frontier", "random")
 #: Observation set of the baselines unless ``--observations`` says otherwise.
 DEFAULT_OBSERVATIONS = "O4"
 
@@ -35,7 +35,7 @@ class PolicySpec:
     """One evaluated policy: its label in the outputs, kind and env observation keys."""
 
     name: str
-    kind: str  # "frontier", "random" or "checkpoint"
+    kind: str  # "frontier", "window_frontier", "random" or "checkpoint"
     observations: tuple[str, ...]
     mode: str | None = None  # frontier expert mode
     path: str | None = None  # checkpoint directory
@@ -132,6 +132,10 @@ def make_pilot_factory(spec: PolicySpec, device: str = "cpu") -> PilotFactory:
 
         mode = spec.mode or "standard"
         return lambda seed: FrontierExpert(mode=mode, seed=seed)
+    if spec.kind == "window_frontier":
+        from uav_lerobot.experts.window import WindowFrontierPilot
+
+        return lambda seed: WindowFrontierPilot()
     if spec.kind == "checkpoint":
         import torch
 

@@ -4,7 +4,8 @@ Dataset playback::
 
     uav-viz --repo-id=local/uav_expert [--root=DIR] --episode=0 [--save=episode.rrd]
 
-Live rollout (``--policy=frontier|random|reactive`` or a checkpoint ``--policy.path=DIR``)::
+Live rollout (``--policy=frontier|window_frontier|random|reactive`` or a checkpoint
+``--policy.path=DIR``)::
 
     uav-viz --policy=reactive --scene=test_B [--start=3] [--seconds=120] [--save=rollout.rrd]
 
@@ -38,7 +39,8 @@ class VizConfig:
     repo_id: str | None = None  # dataset playback: LeRobotDataset repo id
     root: Path | None = None  # dataset directory; unset: $HF_LEROBOT_HOME/<repo_id>
     episode: int = 0  # dataset episode index
-    policy: str | None = None  # live rollout with a built-in pilot: frontier | random | reactive
+    # Live rollout with a built-in pilot: frontier | window_frontier | random | reactive.
+    policy: str | None = None
     policy_path: Path | None = None  # live rollout of a checkpoint dir; also --policy.path=DIR
     scene: str = "train_1"  # rollout scene: catalog name, gen:<seed>, or a floor-plan YAML
     start: int | None = None  # rollout evaluation start index; unset: random training spawn

@@ -20,9 +20,10 @@ from uav_lerobot.experts.base import Pilot
 from uav_lerobot.experts.reactive import ReactiveWanderer
 from uav_lerobot.viz.episode import GRID_EVERY, Episode, Event, room_events, snapshot_due
 
-PILOT_NAMES = ("frontier", "reactive", "random")
+PILOT_NAMES = ("frontier", "window_frontier", "reactive", "random")
 _POLICIES = "uav_lerobot.evaluation.policies"
 _FRONTIER = "uav_lerobot.experts.frontier"
+_WINDOW = "uav_lerobot.experts.window"
 _IMAGES = ("depth", "semantic", "occupancy")  # the observations an Episode keeps
 
 
@@ -48,6 +49,8 @@ def make_pilot(name: str | None, path: Path | None = None, seed: int | None = No
         return _lazy(_POLICIES, "the random pilot").RandomPilot(seed)
     if name == "frontier":
         return _lazy(_FRONTIER, "the frontier expert").FrontierExpert(mode="standard", seed=seed)
+    if name == "window_frontier":
+        return _lazy(_WINDOW, "the window-frontier pilot").WindowFrontierPilot()
     raise ValueError(f"unknown pilot {name!r}: use one of {', '.join(PILOT_NAMES)} or a path")
 
 
