@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -330,6 +331,35 @@ def test_overwrite_interrupt_and_resume_reproduce_the_same_dataset(
         for fe, fr in zip(e, r, strict=True):
             for key in fe:
                 np.testing.assert_array_equal(fe[key], fr[key], err_msg=key)
+
+
+@pytest.mark.slow
+def test_successful_only_copies_the_episodes_that_reached_the_goal(
+    source: Path, tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    """The source's two 2 s episodes both end below the goal; mark the second a success in a
+    copy's sidecar: only it (and its mirror image) is written, with its provenance."""
+    assert [p["success"] for p in episode_provenance(source)] == [False, False]
+    args = ["--repo-id=local/src", "--flip=true", "--successful-only=true", "--progress=false"]
+    assert augment_main([*args, f"--root={source}", f"--out-root={tmp_path / 'none'}"]) == 2
+    assert "no episode reached the coverage goal" in capsys.readouterr().err
+    src = tmp_path / "src"
+    shutil.copytree(source, src)
+    sidecar = json.loads((src / "meta/uav_provenance.json").read_text())
+    sidecar["1"]["success"] = True
+    (src / "meta/uav_provenance.json").write_text(json.dumps(sidecar))
+    summary = augment_dataset(
+        "local/src", "local/ok", src, tmp_path / "ok", flip=True, successful_only=True,
+        progress=False,
+    )  # fmt: skip
+    assert (summary.source_episodes, summary.episodes) == (1, 2)
+    prov = episode_provenance(tmp_path / "ok")
+    assert [(p["source_episode"], p["augmentation"]) for p in prov] == [(1, "none"), (1, "flip")]
+    assert prov[0]["seed"] == episode_provenance(source)[1]["seed"]
+    del sidecar["0"]["success"]  # an outcome missing: it cannot choose
+    (src / "meta/uav_provenance.json").write_text(json.dumps(sidecar))
+    with pytest.raises(AugmentError, match="no recorded outcome"):
+        augment_dataset("local/src", "local/x", src, tmp_path / "x", successful_only=True)
 
 
 def test_refusals(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:

@@ -191,6 +191,21 @@ def _source_records(root: Path) -> list[dict[str, Any]]:
     return records
 
 
+def _successful(records: list[dict[str, Any]], root: Path) -> list[dict[str, Any]]:
+    """The records whose outcome is a success; an error when outcomes are missing or none
+    succeeded."""
+    unknown = [r["episode_index"] for r in records if "success" not in r]
+    if unknown:
+        raise AugmentError(
+            f"{root}: episodes {unknown[:5]}{'...' if len(unknown) > 5 else ''} have no recorded "
+            "outcome (meta/uav_provenance.json), so --successful-only cannot choose"
+        )
+    kept = [r for r in records if r["success"]]
+    if not kept:
+        raise AugmentError(f"{root}: no episode reached the coverage goal")
+    return kept
+
+
 def _provenance(
     record: Mapping[str, Any], v: Variant, repo_id: str, action_noise: float, seed: int
 ) -> dict[str, Any]:
@@ -258,6 +273,7 @@ def augment_dataset(
     overwrite: bool = False,
     resume: bool = False,
     progress: bool = True,
+    successful_only: bool = False,
 ) -> AugmentSummary:
     """Write the augmented copy of dataset ``repo_id`` (at ``root``) as ``out_repo_id`` (at
     ``out_root``, default ``$HF_LEROBOT_HOME/<out_repo_id>``); see the module docstring.
@@ -272,6 +288,8 @@ def augment_dataset(
         resume: complete an interrupted run: keep the episodes already in ``out_root`` (they
             must be this run's first ones) and write the rest.
         progress: show a progress bar over the episodes.
+        successful_only: copy only the source episodes whose recorded outcome is a success
+            (the coverage goal reached); the others are left out of the output.
 
     Each episode's provenance is its source's (scene, expert, seed, outcome...) with
     ``augmentation`` set, the spawn mirrored for flipped copies, and ``source_repo_id``,
@@ -287,6 +305,8 @@ def augment_dataset(
     out = Path(out_root) if out_root is not None else default_root(out_repo_id)
     clear = _check_roots(src, out, overwrite, resume)
     records = _source_records(src)
+    if successful_only:
+        records = _successful(records, src)
     if clear and out.is_dir():
         shutil.rmtree(out)
     elif clear:

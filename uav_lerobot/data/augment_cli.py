@@ -56,6 +56,8 @@ class AugmentConfig:
     resume: bool = False
     # Show a progress bar over the written episodes.
     progress: bool = True
+    # Copy only the episodes that reached the coverage goal (their recorded outcome).
+    successful_only: bool = False
 
 
 def run(cfg: AugmentConfig) -> AugmentSummary:
@@ -73,6 +75,7 @@ def run(cfg: AugmentConfig) -> AugmentSummary:
         overwrite=cfg.overwrite,
         resume=cfg.resume,
         progress=cfg.progress,
+        successful_only=cfg.successful_only,
     )
     counts = ", ".join(f"{n} {label}" for label, n in summary.by_augmentation.items())
     logger.info(
