@@ -119,6 +119,11 @@ def test_actions_depend_only_on_the_map_inside_the_disk(steps: int) -> None:
     scrambled[beyond] = rng.choice([UNK, FREE, OCC], size=int(beyond.sum())).astype(np.uint8)
     pilot = WindowFrontierPilot()
     assert np.array_equal(pilot.decide(s), pilot.decide(replace(s, states=scrambled)))
+    # the footprint guard after it reads the grid too
+    action = pilot.decide(s)
+    action = pilot.wall.act(env.last_obs) if action is None else action
+    assert np.array_equal(first, pilot.guarded(s, action))
+    assert np.array_equal(first, pilot.guarded(replace(s, states=scrambled), action))
 
 
 def test_the_wall_follower_keeps_the_wall_on_its_left_and_turns_at_walls_ahead() -> None:
@@ -142,6 +147,45 @@ def test_episodes_reach_the_coverage_goal_without_collision(scene: str, spawn) -
             break
     assert info["is_success"] and not info["collided"], info
     assert info["coverage"] >= 0.8
+
+
+class _Unguarded(WindowFrontierPilot):
+    def guarded(self, s, action):  # type: ignore[no-untyped-def]
+        return action
+
+
+def _fly_until(pilot: WindowFrontierPilot, scene: str, spawn: int, seconds: float) -> dict:
+    env = ExploreEnv(scene=scene, observations="O4", spawn=spawn)
+    obs, info = env.reset(seed=0)
+    while info.get("time_s", 0.0) < seconds:
+        obs, _, terminated, truncated, info = env.step(pilot.act(env, obs))
+        if terminated or truncated:
+            break
+    return info
+
+
+def test_the_footprint_guard_keeps_it_off_the_door_frame_it_hit_without() -> None:
+    """test_B start 43: unguarded, the pilot clips a 0.9 m doorway's frame after 32 s (as in
+    the session-7 evaluation); guarded, it flies on without contact."""
+    unguarded = _fly_until(_Unguarded(), "test_B", 43, 60.0)
+    assert unguarded["collided"] and unguarded["time_s"] < 40.0
+    guarded = _fly_until(WindowFrontierPilot(), "test_B", 43, 60.0)
+    assert not guarded["collided"] and guarded["time_s"] >= 60.0
+
+
+def test_the_guard_slows_a_move_towards_a_wall_and_passes_it_in_the_open() -> None:
+    env = _flown("test_A", 0, 0)
+    pilot = WindowFrontierPilot()
+    s = sensors(env)
+    x, y, yaw = s.pose
+    ahead = np.array([x + 1.0 * math.cos(yaw), y + 1.0 * math.sin(yaw)])
+    iy, ix = (int(v) for v in s.spec.world_to_cell(*ahead))
+    walled = s.states.copy()
+    walled[iy - 5 : iy + 6, ix - 5 : ix + 6] = OCC  # a block from 0.45 m ahead, 1.1 m wide
+    blocked = replace(s, states=walled)
+    forward, turn = pilot.guarded(blocked, np.array([1.0, 0.0], np.float32))
+    assert forward < 1.0
+    assert pilot.guarded(s, np.array([1.0, 0.0], np.float32)).tolist() == [1.0, 0.0]
 
 
 def test_without_the_look_step_it_flies_where_it_would_have_turned() -> None:
