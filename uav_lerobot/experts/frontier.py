@@ -139,6 +139,22 @@ def sensors(env: ExploreEnv) -> Sensors:
     )
 
 
+def lane_cap(s: Sensors, lane_margin: float, stop_margin: float, reaction_time: float) -> float:
+    """:func:`depth_line_speed_cap` for the drone's body on the live depth line of ``s``."""
+    hx, hy, _ = s.drone.half_size
+    return depth_line_speed_cap(
+        s.depth,
+        s.ranges,
+        s.azimuths,
+        hy,
+        hx,
+        lane_margin,
+        stop_margin,
+        reaction_time,
+        s.drone.max_forward_speed,
+    )
+
+
 def _closest(points: np.ndarray, others: np.ndarray) -> float:
     """Least distance between two sets of 2-D points."""
     d2 = ((points[:, None, :] - others[None, :, :]) ** 2).sum(axis=2)
@@ -317,19 +333,8 @@ class FrontierExpert(ScriptedPilot):
         return 0.0, turn_command(error, self.config.follower.yaw_gain, s.drone.max_yaw_rate)
 
     def _lane_cap(self, s: Sensors) -> float:
-        hx, hy, _ = s.drone.half_size
         cfg = self.config
-        return depth_line_speed_cap(
-            s.depth,
-            s.ranges,
-            s.azimuths,
-            hy,
-            hx,
-            cfg.lane_margin,
-            cfg.stop_margin,
-            cfg.reaction_time,
-            s.drone.max_forward_speed,
-        )
+        return lane_cap(s, cfg.lane_margin, cfg.stop_margin, cfg.reaction_time)
 
     def _clearance_at(self, s: Sensors) -> float:
         clearance = self._ep.planner.clearance

@@ -38,8 +38,8 @@ import cv2
 import numpy as np
 
 from uav_lerobot.experts.base import ScriptedPilot
-from uav_lerobot.experts.following import FootprintGuard, depth_line_speed_cap, heading_error
-from uav_lerobot.experts.frontier import Sensors, sensors
+from uav_lerobot.experts.following import FootprintGuard, heading_error
+from uav_lerobot.experts.frontier import Sensors, lane_cap, sensors
 from uav_lerobot.experts.planning import (
     CostProfile,
     clearance_map,
@@ -340,16 +340,5 @@ class WindowFrontierPilot(ScriptedPilot):
         speed = max(0.0, 1.0 - abs(error) / (0.25 if narrow else 1.0))
         if narrow:
             speed = min(speed, 0.5)
-        hx, hy, _ = s.drone.half_size
-        cap = depth_line_speed_cap(
-            s.depth,
-            s.ranges,
-            s.azimuths,
-            hy,
-            hx,
-            cfg.lane_margin,
-            cfg.stop_margin,
-            cfg.reaction_time,
-            s.drone.max_forward_speed,
-        )
+        cap = lane_cap(s, cfg.lane_margin, cfg.stop_margin, cfg.reaction_time)
         return np.array([min(speed, cap), float(np.clip(2.0 * error, -1, 1))], np.float32)
