@@ -88,6 +88,19 @@ def test_plan_spreads_fewer_starts_and_labels_policies(tmp_path):
     assert plan.jobs[0].policy_index == 0 and plan.jobs[-1].policy_index == 1
 
 
+def test_shield_wraps_every_policy_and_marks_its_label(tmp_path):
+    cfg = EvalConfig(
+        policy=PolicyArgs(name="random,window_frontier"),
+        scenes="test_A",
+        starts=2,
+        shield=True,
+        output_dir=str(tmp_path),
+    )
+    plan = plan_evaluation(cfg)
+    assert [p.name for p in plan.policies] == ["random+shield", "window_frontier+shield"]
+    assert all(p.shield for p in plan.policies)
+
+
 def test_help_explains_the_flags():
     out = subprocess.run([*CLI, "--help"], capture_output=True, text=True, timeout=60).stdout
     for flag in (
@@ -99,6 +112,7 @@ def test_help_explains_the_flags():
         "--workers",
         "--record_repo_id",
         "--output_dir",
+        "--shield",
         "window_frontier (memoryless), random",
     ):
         assert flag in out

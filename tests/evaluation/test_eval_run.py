@@ -129,6 +129,27 @@ def test_results_do_not_depend_on_the_worker_count(tmp_path):
         assert np.array_equal(vmap.observed, two.visitation[key].observed)
 
 
+def test_the_shield_keeps_the_random_policy_from_colliding(tmp_path):
+    def run(shield: bool):
+        cfg = EvalConfig(
+            policy=PolicyArgs(name="random"),
+            scenes="tiny",
+            starts=3,
+            time_limit_s=20.0,
+            workers=1,
+            shield=shield,
+            progress=False,
+            output_dir=str(tmp_path / f"shield_{shield}"),
+        )
+        return evaluate(plan_evaluation(cfg)).records
+
+    bare, shielded = run(False), run(True)
+    assert all(r.collided for r in bare) and all(r.policy == "random" for r in bare)
+    assert not any(r.collided for r in shielded)
+    assert all(r.policy == "random+shield" and r.time_s == 20.0 for r in shielded)
+    assert [r.seed for r in bare] == [r.seed for r in shielded]
+
+
 def test_ctrl_c_stops_the_workers_and_keeps_finished_episodes(tmp_path):
     out = tmp_path / "eval"
     # 180 random episodes (seconds each) come first, then 180 frontier ones (a minute or more

@@ -68,6 +68,9 @@ class EvalConfig:
     device: str = "cpu"
     # Frontier expert mode.
     frontier_mode: str = "standard"
+    # Fly every policy through the footprint shield, a memoryless safety filter on the drone's
+    # own map (uav_lerobot/experts/shield.py); labels get "+shield".
+    shield: bool = False
     # Save every rollout into a LeRobot dataset with this repo id (all feature keys).
     record_repo_id: str | None = None
     # Root folder of that dataset (default: $HF_LEROBOT_HOME/<record_repo_id>, like uav-record).
@@ -153,7 +156,11 @@ def plan_evaluation(cfg: EvalConfig) -> EvalPlan:
     names = _split(cfg.policy.name)
     paths = _split(cfg.policy.path)
     policies = resolve_policies(
-        names or ([] if paths else ["frontier"]), paths, cfg.observations, cfg.frontier_mode
+        names or ([] if paths else ["frontier"]),
+        paths,
+        cfg.observations,
+        cfg.frontier_mode,
+        shield=cfg.shield,
     )
     scenes = tuple(dict.fromkeys(_split(cfg.scenes)))
     if not scenes:

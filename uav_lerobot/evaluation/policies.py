@@ -8,7 +8,7 @@ from the episode.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -40,6 +40,7 @@ class PolicySpec:
     mode: str | None = None  # frontier expert mode
     path: str | None = None  # checkpoint directory
     policy_type: str | None = None  # checkpoint config.json "type"
+    shield: bool = False  # actions through the footprint shield (uav_lerobot.experts.shield)
 
 
 class RandomPilot(ScriptedPilot):
@@ -65,14 +66,16 @@ def resolve_policies(
     paths: Sequence[str],
     observations: str | None = None,
     frontier_mode: str = "standard",
+    shield: bool = False,
 ) -> list[PolicySpec]:
     """Specs for built-in baselines ``names`` then checkpoints ``paths``, with unique labels.
 
     Baselines fly with ``observations`` (default O4; the frontier expert ignores them);
     checkpoints with the set recorded in their config. The frontier expert runs in
-    ``frontier_mode`` (labelled ``frontier_<mode>`` unless ``standard``). Raises ``ValueError``
-    for unknown baselines or modes, unreadable checkpoints or unsupported policy types, and
-    when nothing is given.
+    ``frontier_mode`` (labelled ``frontier_<mode>`` unless ``standard``). With ``shield`` every
+    policy flies through the footprint shield and its label ends in ``+shield``. Raises
+    ``ValueError`` for unknown baselines or modes, unreadable checkpoints or unsupported policy
+    types, and when nothing is given.
     """
     if not names and not paths:
         raise ValueError("no policy given: use --policy=frontier,random and/or --policy.path=DIR")
@@ -109,6 +112,8 @@ def resolve_policies(
                 policy_type=policy_type,
             )
         )
+    if shield:
+        specs = [replace(spec, name=f"{spec.name}+shield", shield=True) for spec in specs]
     seen: dict[str, int] = {}
     unique = []
     for spec in specs:
@@ -120,11 +125,21 @@ def resolve_policies(
 
 
 def make_pilot_factory(spec: PolicySpec, device: str = "cpu") -> PilotFactory:
-    """A function ``seed -> Pilot`` giving a fresh (or freshly reset) pilot per episode.
+    """A function ``seed -> Pilot`` giving a fresh (or freshly reset) pilot per episode,
+    wrapped in a :class:`~uav_lerobot.experts.shield.ShieldedPilot` when ``spec.shield``.
 
     Checkpoints are loaded once; each call re-seeds torch so sampling policies are
     reproducible per episode.
     """
+    factory = _bare_pilot_factory(spec, device)
+    if not spec.shield:
+        return factory
+    from uav_lerobot.experts.shield import ShieldedPilot
+
+    return lambda seed: ShieldedPilot(factory(seed))
+
+
+def _bare_pilot_factory(spec: PolicySpec, device: str) -> PilotFactory:
     if spec.kind == "random":
         return RandomPilot
     if spec.kind == "frontier":

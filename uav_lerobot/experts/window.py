@@ -17,11 +17,11 @@ policy sees (up to the crop's rotation and resampling). Each step (docs/dagger.m
    (:func:`segment_clear`), by pure pursuit under the narrow-passage limits and the depth-line
    speed cap.
 3. **Wander.** With no such viewpoint it follows the wall on its left (:class:`WallFollower`).
-4. **Guard.** The chosen action passes the frontier expert's footprint guard on the map around
-   the drone (:meth:`WindowFrontierPilot.guarded`): slowed or held when its next step would
-   bring the body too close to a wall, with the guard's escape move when held still. Unseen
-   space counts as an obstacle except within the bounding circle plus ``free_margin``, a disk
-   around the current position, so the guard has no memory either.
+4. **Guard.** The chosen action passes the footprint shield (:mod:`uav_lerobot.experts.shield`,
+   the frontier expert's footprint guard on the map around the drone): slowed or held when its
+   next step would bring the body too close to a wall, with the guard's escape move when held
+   still. Unseen space counts as an obstacle except within the bounding circle plus
+   ``free_margin``, a disk around the current position, so the guard has no memory either.
 
 On the 180 evaluation starts of test_A..C (``uav-eval --policy=window_frontier``,
 docs/results/window_frontier): 74.0 % mean coverage, 70.6 % reach 80 %, no collision (10.6 %
@@ -38,7 +38,7 @@ import cv2
 import numpy as np
 
 from uav_lerobot.experts.base import ScriptedPilot
-from uav_lerobot.experts.following import FootprintGuard, heading_error
+from uav_lerobot.experts.following import heading_error
 from uav_lerobot.experts.frontier import Sensors, lane_cap, sensors
 from uav_lerobot.experts.planning import (
     CostProfile,
@@ -50,6 +50,7 @@ from uav_lerobot.experts.planning import (
     viewpoints,
     wavefront,
 )
+from uav_lerobot.experts.shield import FootprintShield, ShieldConfig
 from uav_lerobot.mapping.cells import CellState, MapClass
 
 if TYPE_CHECKING:
@@ -82,10 +83,7 @@ class WindowPilotConfig:
     lane_margin: float = 0.03  # depth-line speed cap, as the frontier expert's
     stop_margin: float = 0.10
     reaction_time: float = 0.8
-    guard_margin: float = 0.01  # footprint guard: closest allowed (conservative) gap to the map
-    escape_horizon: int = 4  # steps an escape move is scored over when the guard holds still
-    free_margin: float = 0.2  # unseen space within the bounding circle + this counts as free
-    creep: float = 0.05  # a guarded action slower than this, without a turn, counts as held
+    shield: ShieldConfig = field(default_factory=ShieldConfig)  # the footprint guard (step 4)
 
 
 def frontier_cells(states: np.ndarray, unseeable: np.ndarray, min_cluster: int = 3) -> np.ndarray:
@@ -217,7 +215,7 @@ class WindowFrontierPilot(ScriptedPilot):
         self._angles = np.arange(n) * (2 * np.pi / n)
         self._fan = int(round(self.config.scan_half_fov / (2 * np.pi / n)))
         self.wall = WallFollower()
-        self._guard: FootprintGuard | None = None
+        self.shield = FootprintShield(self.config.shield)
 
     def act(self, env: ExploreEnv, obs: dict[str, np.ndarray]) -> np.ndarray:
         """``(forward, yaw rate)`` for the current map, pose and depth line."""
@@ -226,41 +224,9 @@ class WindowFrontierPilot(ScriptedPilot):
         return self.guarded(s, self.wall.act(obs) if action is None else action)
 
     def guarded(self, s: Sensors, action: np.ndarray) -> np.ndarray:
-        """``action`` through the frontier expert's footprint guard on the disk's map, with
-        the drone's bounding circle plus ``free_margin`` as the only unseen space it may enter
-        (the frontier expert's assumption at a spawn: room to turn in place). When the guard
-        vetoes it and leaves the drone (nearly) still, the guard's escape move instead, scored
-        over ``escape_horizon`` steps, or half as many, down to one, when no move stays clear
-        that long."""
-        guard = self._guard_for(s)
-        x, y, _ = s.pose
-        guard.known_free[:] = False
-        guard.mark_free(x, y, s.drone.circumradius + self.config.free_margin)
-        wanted = (float(action[0]), float(action[1]))
-        safe = guard.filter(s.states, s.pose, wanted)
-        horizon = self.config.escape_horizon
-        # vetoed, and left (nearly) still
-        held = safe != wanted and safe[1] == 0.0 and safe[0] < self.config.creep
-        while held and horizon >= 1:
-            move = guard.escape(s.states, s.pose, horizon)
-            held, safe = move is None, safe if move is None else move
-            horizon //= 2
-        return np.array(safe, np.float32)
-
-    def _guard_for(self, s: Sensors) -> FootprintGuard:
-        """The guard for this grid (rebuilt when the grid changes; it keeps no state that
-        outlives a step)."""
-        if self._guard is None or self._guard.spec != s.spec:
-            hx, hy, _ = s.drone.half_size
-            self._guard = FootprintGuard(
-                s.spec,
-                (hx, hy),
-                self.config.guard_margin,
-                s.dt,
-                s.drone.max_forward_speed,
-                s.drone.max_yaw_rate,
-            )
-        return self._guard
+        """``action`` through the pilot's :class:`~uav_lerobot.experts.shield.FootprintShield`
+        (the frontier expert's footprint guard on the disk's map, with no memory)."""
+        return self.shield.filter(s, action)
 
     def decide(self, s: Sensors) -> np.ndarray | None:
         """The look or go action (steps 1-2 of the module docstring); None to wander."""

@@ -1,0 +1,61 @@
+"""The footprint shield: a memoryless safety filter around any pilot."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from uav_lerobot.envs.explore_env import ExploreEnv
+from uav_lerobot.evaluation.policies import RandomPilot
+from uav_lerobot.experts.frontier import sensors
+from uav_lerobot.experts.shield import FootprintShield, ShieldedPilot
+from uav_lerobot.mapping.cells import CellState
+
+
+@pytest.fixture(scope="module")
+def env() -> ExploreEnv:
+    return ExploreEnv(scene="tiny", observations="O4")
+
+
+def _fly(env: ExploreEnv, pilot, seed: int, steps: int) -> tuple[int, dict]:
+    obs, info = env.reset(seed=seed)
+    pilot.reset(env)
+    for t in range(steps):
+        obs, _, terminated, truncated, info = env.step(pilot.act(env, obs))
+        if terminated or truncated:
+            return t + 1, info
+    return steps, info
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_shielded_random_pilot_never_collides_where_the_bare_one_does(env, seed) -> None:
+    bare_steps, bare = _fly(env, RandomPilot(seed), seed, 150)
+    assert bare["collided"] and bare_steps < 150  # the bare random pilot hits a wall
+
+    pilot = ShieldedPilot(RandomPilot(seed))
+    steps, info = _fly(env, pilot, seed, 150)
+    assert steps == 150 and not info["collided"]
+    assert pilot.kind == "random" and 0 < pilot.interventions <= 150
+
+
+def test_the_shield_passes_safe_actions_unchanged_at_a_spawn(env) -> None:
+    env.reset(seed=3)
+    s = sensors(env)
+    shield = FootprintShield()
+    for action in ([0.0, 0.0], [0.0, 1.0], [0.0, -0.5]):  # hover, turns in place
+        wanted = np.array(action, np.float32)
+        assert np.array_equal(shield.filter(s, wanted), wanted)
+
+
+def test_the_shield_holds_a_move_into_unseen_space_and_has_no_memory(env) -> None:
+    env.reset(seed=3)
+    s = sensors(env)
+    shield = FootprintShield()
+    go = np.array([1.0, 0.0], np.float32)
+    seen = shield.filter(s, go)
+    # the same pose with nothing mapped: everything beyond the free disk counts as a wall
+    blind = shield.filter(replace(s, states=np.full_like(s.states, CellState.UNKNOWN)), go)
+    assert blind[0] < go[0]
+    assert np.array_equal(shield.filter(s, go), seen)  # the blind step left nothing behind

@@ -1,0 +1,118 @@
+"""A memoryless safety filter for any pilot: its action through the footprint guard.
+
+:class:`FootprintShield` is the frontier expert's :class:`~uav_lerobot.experts.following.
+FootprintGuard` run afresh on every step, on the drone's own occupancy grid (built from its
+depth observations, never the floor plan) and its pose. Unseen space counts as an obstacle
+except within the drone's bounding circle plus ``free_margin``, so the shield keeps no memory
+between steps. An action whose next step would bring the body closer than ``margin`` to a mapped
+wall is slowed, stripped of its turn or held; when that leaves the drone (nearly) still, the
+guard's escape move is taken instead.
+
+The window-frontier pilot applies it to its own actions; :class:`ShieldedPilot` applies it to
+any other pilot's, e.g. a trained policy in ``uav-eval --shield=true`` (docs/evaluation.md).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from uav_lerobot.experts.base import EpisodeControl, Pilot
+from uav_lerobot.experts.following import FootprintGuard
+from uav_lerobot.experts.frontier import Sensors, sensors
+
+if TYPE_CHECKING:
+    from uav_lerobot.envs.explore_env import ExploreEnv
+
+
+@dataclass(frozen=True)
+class ShieldConfig:
+    """Parameters of :class:`FootprintShield` (metres, steps)."""
+
+    margin: float = 0.01  # closest allowed (conservative) gap between the body and the map
+    escape_horizon: int = 4  # steps an escape move is scored over when the guard holds still
+    free_margin: float = 0.2  # unseen space within the bounding circle + this counts as free
+    creep: float = 0.05  # a filtered action slower than this, without a turn, counts as held
+
+
+class FootprintShield:
+    """The footprint guard with no memory between steps (module docstring)."""
+
+    def __init__(self, config: ShieldConfig | None = None) -> None:
+        self.config = config or ShieldConfig()
+        self._guard: FootprintGuard | None = None
+
+    def filter(self, s: Sensors, action: np.ndarray) -> np.ndarray:
+        """``action`` ``(forward, yaw rate)`` if its next step keeps the body ``margin`` from
+        the mapped walls, else the guard's slower or straighter fallback; when the guard leaves
+        the drone (nearly) still, its escape move, scored over ``escape_horizon`` steps, or
+        half as many, down to one, when no move stays clear that long."""
+        cfg = self.config
+        guard = self._guard_for(s)
+        x, y, _ = s.pose
+        guard.known_free[:] = False
+        guard.mark_free(x, y, s.drone.circumradius + cfg.free_margin)
+        wanted = (float(action[0]), float(action[1]))
+        safe = guard.filter(s.states, s.pose, wanted)
+        horizon = cfg.escape_horizon
+        # vetoed, and left (nearly) still
+        held = safe != wanted and safe[1] == 0.0 and safe[0] < cfg.creep
+        while held and horizon >= 1:
+            move = guard.escape(s.states, s.pose, horizon)
+            held, safe = move is None, safe if move is None else move
+            horizon //= 2
+        return np.array(safe, np.float32)
+
+    def _guard_for(self, s: Sensors) -> FootprintGuard:
+        """The guard for this grid (rebuilt when the grid changes; it keeps no state that
+        outlives a step)."""
+        if self._guard is None or self._guard.spec != s.spec:
+            hx, hy, _ = s.drone.half_size
+            self._guard = FootprintGuard(
+                s.spec,
+                (hx, hy),
+                self.config.margin,
+                s.dt,
+                s.drone.max_forward_speed,
+                s.drone.max_yaw_rate,
+            )
+        return self._guard
+
+
+class ShieldedPilot:
+    """Any :class:`~uav_lerobot.experts.base.Pilot` with its actions through a
+    :class:`FootprintShield`; everything else is the wrapped pilot's."""
+
+    def __init__(self, pilot: Pilot, shield: FootprintShield | None = None) -> None:
+        self.pilot = pilot
+        self.shield = shield or FootprintShield()
+        self.kind = pilot.kind
+        self.realtime = pilot.realtime
+        #: Steps whose action the shield changed in the current episode.
+        self.interventions = 0
+
+    def wait_for_start(self) -> bool:
+        """The wrapped pilot's."""
+        return self.pilot.wait_for_start()
+
+    def reset(self, env: ExploreEnv) -> None:
+        """Reset the wrapped pilot and the intervention count."""
+        self.interventions = 0
+        self.pilot.reset(env)
+
+    def act(self, env: ExploreEnv, obs: dict[str, np.ndarray]) -> np.ndarray:
+        """The wrapped pilot's action, filtered by the shield."""
+        wanted = np.asarray(self.pilot.act(env, obs), dtype=np.float32)
+        safe = self.shield.filter(sensors(env), wanted)
+        self.interventions += int(not np.array_equal(safe, wanted))
+        return safe
+
+    def control(self) -> EpisodeControl:
+        """The wrapped pilot's."""
+        return self.pilot.control()
+
+    def close(self) -> None:
+        """Close the wrapped pilot."""
+        self.pilot.close()
