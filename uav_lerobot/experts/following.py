@@ -15,6 +15,7 @@ Actions are normalised like a policy's: forward in [0, 1] (of the max speed), ya
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import cv2
@@ -180,15 +181,24 @@ class FootprintGuard:
     def clearance(self, points: np.ndarray, x: float, y: float, yaw: float) -> float:
         """Conservative gap (m) between the footprint at ``(x, y, yaw)`` and the cells at
         ``points`` (``inf`` without points)."""
+        return float(self.clearances(points, [(x, y, yaw)])[0])
+
+    def clearances(
+        self, points: np.ndarray, poses: Sequence[tuple[float, float, float]]
+    ) -> np.ndarray:
+        """:meth:`clearance` at each of ``poses`` ``(x, y, yaw)``, as one ``(len(poses),)``
+        array computed in one pass over the points."""
         if points.shape[0] == 0:
-            return math.inf
-        c, s = math.cos(yaw), math.sin(yaw)
-        dx, dy = points[:, 0] - x, points[:, 1] - y
+            return np.full(len(poses), math.inf)
+        p = np.asarray(poses, dtype=np.float64).reshape(-1, 3)
+        c = np.array([math.cos(a) for a in p[:, 2]])[:, None]
+        s = np.array([math.sin(a) for a in p[:, 2]])[:, None]
+        dx, dy = points[None, :, 0] - p[:, 0:1], points[None, :, 1] - p[:, 1:2]
         ex = np.abs(dx * c + dy * s) - self.half_size[0]
         ey = np.abs(dy * c - dx * s) - self.half_size[1]
         outside = np.hypot(np.maximum(ex, 0.0), np.maximum(ey, 0.0))
         signed = outside + np.minimum(np.maximum(ex, ey), 0.0)
-        return float(signed.min()) - self._cell_radius
+        return signed.min(axis=1) - self._cell_radius
 
     def step_clearance(
         self, points: np.ndarray, pose: tuple[float, float, float], action: tuple[float, float]
@@ -199,7 +209,7 @@ class FootprintGuard:
         w = action[1] * self.max_yaw_rate
         mid = unicycle_arc(x, y, yaw, v, w, self.dt / 2)
         end = unicycle_arc(x, y, yaw, v, w, self.dt)
-        return min(self.clearance(points, *mid), self.clearance(points, *end))
+        return float(self.clearances(points, [mid, end]).min())
 
     def mark_free(self, x: float, y: float, radius: float) -> None:
         """Record the disk of ``radius`` (m) around ``(x, y)`` as free space."""
@@ -221,24 +231,26 @@ class FootprintGuard:
         every move touches something."""
         x, y, yaw = pose
         points = self.nearby_obstacles(states, x, y)
-        best, best_score = None, (-math.inf, -math.inf)
-        for forward, turn in _ESCAPES:
-            v, w = forward * self.max_forward_speed, turn * self.max_yaw_rate
-            poses = [
-                unicycle_arc(x, y, yaw, v, w, k * self.dt / 2) for k in range(1, 2 * horizon + 1)
+        times = [k * self.dt / 2 for k in range(1, 2 * horizon + 1)]
+        arcs = [
+            [
+                unicycle_arc(x, y, yaw, f * self.max_forward_speed, t * self.max_yaw_rate, tk)
+                for tk in times
             ]
-            if min(self.clearance(points, *p) for p in poses) < 0.0:
+            for f, t in _ESCAPES
+        ]
+        gaps = self.clearances(points, [p for arc in arcs for p in arc]).reshape(len(arcs), -1)
+        best, best_score = None, (-math.inf, -math.inf)
+        for (forward, turn), arc, gap in zip(_ESCAPES, arcs, gaps, strict=True):
+            if gap.min() < 0.0:
                 continue
-            ex, ey, eyaw = poses[-1]
+            ex, ey, _ = arc[-1]
             room = (
                 math.inf
                 if points.shape[0] == 0
                 else float(np.hypot(points[:, 0] - ex, points[:, 1] - ey).min())
             )
-            score = (
-                float(forward > 0.0),
-                room if forward > 0.0 else self.clearance(points, ex, ey, eyaw),
-            )
+            score = (float(forward > 0.0), room if forward > 0.0 else float(gap[-1]))
             if score > best_score:
                 best, best_score = (forward, turn), score
         return best
