@@ -1,0 +1,91 @@
+"""Where a checkpoint stalls: its actions next to the window-frontier pilot's on its own flight.
+
+Usage::
+
+    python scripts/compare_with_pilot.py --policy-path=.../pretrained_model \
+        --starts=test_A:33,test_C:39,test_B:52 --steps=800 --block=100
+
+Flies each evaluation start with the checkpoint (the same seed ``uav-eval`` gives it; through
+the footprint shield with ``--shield``, as ``uav-eval --shield=true``) and asks
+the memoryless pilot what it would do in every state the checkpoint visits (DAgger's labels).
+Prints, per block of steps, the mean forward and yaw-rate commands of both, the mean |yaw rate|
+(a policy that alternates left and right turns has a mean near 0 and a large |yaw rate|) and
+how far the drone moved.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+import torch
+
+from uav_lerobot.envs.explore_env import ExploreEnv
+from uav_lerobot.evaluation.checkpoint import checkpoint_summary, load_checkpoint_pilot
+from uav_lerobot.evaluation.runner import episode_seed
+from uav_lerobot.experts.base import Pilot
+from uav_lerobot.experts.shield import ShieldedPilot
+from uav_lerobot.experts.window import WindowFrontierPilot
+
+
+def parse_args() -> argparse.Namespace:
+    """Command-line flags."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--policy-path", required=True, help="a uav_bc / uav_sac pretrained_model/")
+    parser.add_argument("--starts", default="test_A:33,test_C:39,test_B:52", help="scene:start,...")
+    parser.add_argument("--steps", type=int, default=800, help="policy steps per start at most")
+    parser.add_argument("--block", type=int, default=100, help="steps per printed row")
+    parser.add_argument("--seed", type=int, default=0, help="uav-eval's --seed")
+    parser.add_argument(
+        "--shield", action="store_true", help="fly the checkpoint through the footprint shield"
+    )
+    return parser.parse_args()
+
+
+def compare(
+    policy_path: str, scene: str, start: int, steps: int, seed: int, shield: bool = False
+) -> np.ndarray:
+    """``(steps, 6)``: the checkpoint's action (after the footprint shield with ``shield``),
+    the pilot's label and the drone's (x, y) at each step of the checkpoint's flight from
+    ``start``."""
+    policy: Pilot = load_checkpoint_pilot(policy_path)
+    if shield:
+        policy = ShieldedPilot(policy)
+    _, keys = checkpoint_summary(policy_path)
+    env = ExploreEnv(scene=scene, observations=list(keys))
+    run_seed = episode_seed(seed, scene, start)
+    obs, _ = env.reset(seed=run_seed, options={"scene": scene, "spawn": start})
+    torch.manual_seed(run_seed)
+    policy.reset(env)
+    pilot = WindowFrontierPilot()
+    rows = []
+    for _ in range(steps):
+        action, label = policy.act(env, obs), pilot.act(env, obs)
+        rows.append((*action, *label, *env.runtime.world.pose[:2]))
+        obs, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            break
+    env.close()
+    return np.array(rows, dtype=np.float64)
+
+
+def main() -> None:
+    """Print the comparison for every start."""
+    args = parse_args()
+    for item in args.starts.split(","):
+        scene, start = item.rsplit(":", 1)
+        rows = compare(args.policy_path, scene, int(start), args.steps, args.seed, args.shield)
+        print(f"{scene} start {start}: {len(rows)} steps")
+        print("  steps      policy fwd  yaw   |yaw|   pilot fwd  yaw   |yaw|   moved m")
+        for k in range(0, len(rows), args.block):
+            b = rows[k : k + args.block]
+            moved = float(np.hypot(*(b[-1, 4:6] - b[0, 4:6])))
+            print(
+                f"  {k:5d}-{k + len(b):<5d} {b[:, 0].mean():6.2f} {b[:, 1].mean():+5.2f} "
+                f"{np.abs(b[:, 1]).mean():5.2f}   {b[:, 2].mean():6.2f} {b[:, 3].mean():+5.2f} "
+                f"{np.abs(b[:, 3]).mean():5.2f}   {moved:6.2f}"
+            )
+
+
+if __name__ == "__main__":
+    main()
