@@ -10,7 +10,8 @@ the footprint shield with ``--shield``, as ``uav-eval --shield=true``) and asks
 the memoryless pilot what it would do in every state the checkpoint visits (DAgger's labels).
 Prints, per block of steps, the mean forward and yaw-rate commands of both, the mean |yaw rate|
 (a policy that alternates left and right turns has a mean near 0 and a large |yaw rate|) and
-how far the drone moved.
+how far the drone moved, the coverage at the block's end and, with ``--shield``, the share of
+the block's steps whose action the shield changed (``--shield-margin`` sets its margin).
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from uav_lerobot.envs.explore_env import ExploreEnv
 from uav_lerobot.evaluation.checkpoint import checkpoint_summary, load_checkpoint_pilot
 from uav_lerobot.evaluation.runner import episode_seed
 from uav_lerobot.experts.base import Pilot
-from uav_lerobot.experts.shield import ShieldedPilot
+from uav_lerobot.experts.shield import FootprintShield, ShieldConfig, ShieldedPilot
 from uav_lerobot.experts.window import WindowFrontierPilot
 
 
@@ -39,30 +40,41 @@ def parse_args() -> argparse.Namespace:
     parser.add_argument(
         "--shield", action="store_true", help="fly the checkpoint through the footprint shield"
     )
+    parser.add_argument(
+        "--shield-margin", type=float, default=ShieldConfig.margin, help="the shield's margin (m)"
+    )
     return parser.parse_args()
 
 
 def compare(
-    policy_path: str, scene: str, start: int, steps: int, seed: int, shield: bool = False
+    policy_path: str,
+    scene: str,
+    start: int,
+    steps: int,
+    seed: int,
+    shield: ShieldConfig | None = None,
 ) -> np.ndarray:
-    """``(steps, 6)``: the checkpoint's action (after the footprint shield with ``shield``),
-    the pilot's label and the drone's (x, y) at each step of the checkpoint's flight from
-    ``start``."""
+    """``(steps, 8)``: at each step of the checkpoint's flight from ``start``, its action (after
+    the footprint shield when ``shield`` is given), the pilot's label, the drone's (x, y), the
+    coverage (%) after the step and whether the shield changed the action (0 or 1)."""
     policy: Pilot = load_checkpoint_pilot(policy_path)
-    if shield:
-        policy = ShieldedPilot(policy)
+    shielded = ShieldedPilot(policy, FootprintShield(shield)) if shield is not None else None
     _, keys = checkpoint_summary(policy_path)
     env = ExploreEnv(scene=scene, observations=list(keys))
     run_seed = episode_seed(seed, scene, start)
     obs, _ = env.reset(seed=run_seed, options={"scene": scene, "spawn": start})
     torch.manual_seed(run_seed)
-    policy.reset(env)
+    flier = shielded or policy
+    flier.reset(env)
     pilot = WindowFrontierPilot()
     rows = []
     for _ in range(steps):
-        action, label = policy.act(env, obs), pilot.act(env, obs)
-        rows.append((*action, *label, *env.runtime.world.pose[:2]))
-        obs, _, terminated, truncated, _ = env.step(action)
+        before = shielded.interventions if shielded else 0
+        action, label = flier.act(env, obs), pilot.act(env, obs)
+        x, y = env.runtime.world.pose[:2]
+        obs, _, terminated, truncated, info = env.step(action)
+        changed = (shielded.interventions if shielded else 0) - before
+        rows.append((*action, *label, x, y, 100.0 * info["coverage"], changed))
         if terminated or truncated:
             break
     env.close()
@@ -74,16 +86,21 @@ def main() -> None:
     args = parse_args()
     for item in args.starts.split(","):
         scene, start = item.rsplit(":", 1)
-        rows = compare(args.policy_path, scene, int(start), args.steps, args.seed, args.shield)
+        shield = ShieldConfig(margin=args.shield_margin) if args.shield else None
+        rows = compare(args.policy_path, scene, int(start), args.steps, args.seed, shield)
         print(f"{scene} start {start}: {len(rows)} steps")
-        print("  steps      policy fwd  yaw   |yaw|   pilot fwd  yaw   |yaw|   moved m")
+        print(
+            "  steps      policy fwd  yaw   |yaw|   pilot fwd  yaw   |yaw|   moved m  "
+            "coverage %  shield changed %"
+        )
         for k in range(0, len(rows), args.block):
             b = rows[k : k + args.block]
             moved = float(np.hypot(*(b[-1, 4:6] - b[0, 4:6])))
             print(
                 f"  {k:5d}-{k + len(b):<5d} {b[:, 0].mean():6.2f} {b[:, 1].mean():+5.2f} "
                 f"{np.abs(b[:, 1]).mean():5.2f}   {b[:, 2].mean():6.2f} {b[:, 3].mean():+5.2f} "
-                f"{np.abs(b[:, 3]).mean():5.2f}   {moved:6.2f}"
+                f"{np.abs(b[:, 3]).mean():5.2f}   {moved:6.2f}   {b[-1, 6]:8.1f}   "
+                f"{100 * b[:, 7].mean():8.0f}"
             )
 
 
