@@ -17,6 +17,7 @@ the block's steps whose action the shield changed (``--shield-margin`` sets its 
 from __future__ import annotations
 
 import argparse
+from collections.abc import Sequence
 
 import numpy as np
 import torch
@@ -47,19 +48,19 @@ def parse_args() -> argparse.Namespace:
 
 
 def compare(
-    policy_path: str,
+    policy: Pilot,
+    keys: Sequence[str],
     scene: str,
     start: int,
     steps: int,
     seed: int,
     shield: ShieldConfig | None = None,
 ) -> np.ndarray:
-    """``(steps, 8)``: at each step of the checkpoint's flight from ``start``, its action (after
-    the footprint shield when ``shield`` is given), the pilot's label, the drone's (x, y), the
-    coverage (%) after the step and whether the shield changed the action (0 or 1)."""
-    policy: Pilot = load_checkpoint_pilot(policy_path)
+    """``(steps, 8)``: at each step of the checkpoint pilot ``policy``'s flight from ``start``
+    (an env with observation ``keys``), its action (after the footprint shield when ``shield``
+    is given), the pilot's label, the drone's (x, y), the coverage (%) after the step and
+    whether the shield changed the action (0 or 1)."""
     shielded = ShieldedPilot(policy, FootprintShield(shield)) if shield is not None else None
-    _, keys = checkpoint_summary(policy_path)
     env = ExploreEnv(scene=scene, observations=list(keys))
     run_seed = episode_seed(seed, scene, start)
     obs, _ = env.reset(seed=run_seed, options={"scene": scene, "spawn": start})
@@ -73,7 +74,7 @@ def compare(
         action, label = flier.act(env, obs), pilot.act(env, obs)
         x, y = env.runtime.world.pose[:2]
         obs, _, terminated, truncated, info = env.step(action)
-        changed = (shielded.interventions if shielded else 0) - before
+        changed = shielded.interventions - before if shielded else 0
         rows.append((*action, *label, x, y, 100.0 * info["coverage"], changed))
         if terminated or truncated:
             break
@@ -84,10 +85,12 @@ def compare(
 def main() -> None:
     """Print the comparison for every start."""
     args = parse_args()
+    policy = load_checkpoint_pilot(args.policy_path)
+    _, keys = checkpoint_summary(args.policy_path)
     for item in args.starts.split(","):
         scene, start = item.rsplit(":", 1)
         shield = ShieldConfig(margin=args.shield_margin) if args.shield else None
-        rows = compare(args.policy_path, scene, int(start), args.steps, args.seed, shield)
+        rows = compare(policy, keys, scene, int(start), args.steps, args.seed, shield)
         print(f"{scene} start {start}: {len(rows)} steps")
         print(
             "  steps      policy fwd  yaw   |yaw|   pilot fwd  yaw   |yaw|   moved m  "
