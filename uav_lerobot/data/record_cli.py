@@ -54,7 +54,7 @@ class RecordConfig:
     same command completes an interrupted run. Teleop pilots: SAVE keeps the episode, DISCARD
     drops it, QUIT drops it and stops. Dashes work too (--repo-id = --repo_id).
     With --learner-path, the checkpoint flies and the expert only labels (DAgger; --beta mixes in
-    the expert's own actions).
+    the expert's own actions; --learner-shield=true flies it through the footprint shield).
     Examples: uav-record --expert=frontier --scene=train_1 --episodes=10 --repo-id=local/uav_expert
     ; uav-record --recipe=datasets/thesis_expert.yaml --repo-id=local/thesis_expert
     ; uav-record --scene=train_1 --episodes=12 --seed=6000 --time-limit-s=300
@@ -97,6 +97,9 @@ class RecordConfig:
     learner_path: str | None = None
     # DAgger: probability that a step flies the expert's action instead of the learner's.
     beta: float = 0.0
+    # DAgger: fly the learner through the footprint shield (uav_lerobot/experts/shield.py), so
+    # its episodes reach the states it stalls in instead of ending at its first crash.
+    learner_shield: bool = False
 
 
 @dataclass(frozen=True)
@@ -235,6 +238,7 @@ def _entry_key(rec: dict[str, Any]) -> tuple[Any, ...]:
         rec.get("mode"),
         rec.get("controller"),
         rec.get("learner"),
+        rec.get("learner_shield", False),
     )
 
 
@@ -254,23 +258,28 @@ def _seeds(entry: RecipeEntry, recorded: set[int]) -> Iterator[int]:
 
 @dataclass(frozen=True)
 class Learner:
-    """DAgger: the checkpoint that flies while the expert labels, and the expert's share."""
+    """DAgger: the checkpoint that flies while the expert labels, the expert's share, and
+    whether the checkpoint flies through the footprint shield."""
 
     path: str
     beta: float = 0.0
+    shield: bool = False
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.beta <= 1.0:
             raise RecorderError(f"beta must be in [0, 1], got {self.beta}")
 
     def load(self) -> Pilot:
-        """The checkpoint as a pilot (``RecorderError`` when it cannot be loaded)."""
+        """The checkpoint as a pilot, shielded if asked (``RecorderError`` when it cannot be
+        loaded)."""
         from uav_lerobot.evaluation.checkpoint import load_checkpoint_pilot
+        from uav_lerobot.experts.shield import ShieldedPilot
 
         try:
-            return load_checkpoint_pilot(self.path)
+            pilot = load_checkpoint_pilot(self.path)
         except (OSError, ValueError) as err:
             raise RecorderError(f"learner {self.path}: {err}") from err
+        return ShieldedPilot(pilot) if self.shield else pilot
 
 
 def record_entries(
@@ -305,6 +314,8 @@ def record_entries(
         }
         if learner is not None:
             prov |= {"learner": learner.path, "beta": learner.beta}
+            if learner.shield:
+                prov["learner_shield"] = True
         recorded = {
             int(r["seed"])
             for r in recorder.provenance.values()
@@ -366,9 +377,13 @@ def run(cfg: RecordConfig) -> list[EpisodeOutcome]:
     """Record what ``cfg`` asks for (see :class:`RecordConfig`)."""
     entries = entries_from_config(cfg)
     with DatasetRecorder(cfg.repo_id, cfg.root, resume=cfg.resume) as recorder:
-        if cfg.beta and not cfg.learner_path:
-            raise RecorderError("--beta applies to DAgger only: give --learner-path too")
-        learner = Learner(cfg.learner_path, cfg.beta) if cfg.learner_path else None
+        if (cfg.beta or cfg.learner_shield) and not cfg.learner_path:
+            raise RecorderError(
+                "--beta and --learner-shield apply to DAgger only: give --learner-path too"
+            )
+        learner = (
+            Learner(cfg.learner_path, cfg.beta, cfg.learner_shield) if cfg.learner_path else None
+        )
         outcomes = record_entries(entries, recorder, cfg.task, cfg.progress, learner)
         logger.info(
             "%s: %d episodes saved in this run, %d in the dataset at %s",
