@@ -2,11 +2,14 @@
 
 import subprocess
 import sys
+from dataclasses import replace
 
 import pytest
 
 from uav_lerobot.evaluation.cli import main, normalize_argv
 from uav_lerobot.evaluation.config import EvalConfig, PolicyArgs, plan_evaluation
+from uav_lerobot.evaluation.policies import make_pilot_factory
+from uav_lerobot.experts.shield import ShieldConfig
 
 CLI = [sys.executable, "-m", "uav_lerobot.evaluation.cli"]
 
@@ -58,6 +61,10 @@ def test_other_bad_flags_are_reported(capsys, tmp_path):
     assert "--controller must be one of" in _error(capsys, "--policy=random", "--controller=x")
     assert "unknown observation set" in _error(capsys, "--policy=random", "--observations=O9")
     assert "unknown frontier mode" in _error(capsys, "--frontier-mode=fast")
+    assert "--shield_margin must be >= 0" in _error(
+        capsys, "--policy=random", "--shield=true", "--shield-margin=-0.1"
+    )
+    assert "give --shield=true too" in _error(capsys, "--policy=random", "--shield-margin=0.1")
     missing = tmp_path / "nope"
     assert "is not a directory" in _error(capsys, f"--policy.path={missing}")
 
@@ -101,6 +108,23 @@ def test_shield_wraps_every_policy_and_marks_its_label(tmp_path):
     assert all(p.shield for p in plan.policies)
 
 
+def test_a_shield_margin_reaches_the_shield_and_the_label(tmp_path):
+    cfg = EvalConfig(
+        policy=PolicyArgs(name="random"),
+        scenes="tiny",
+        starts=1,
+        shield=True,
+        shield_margin=0.1,
+        output_dir=str(tmp_path),
+    )
+    (spec,) = plan_evaluation(cfg).policies
+    assert (spec.name, spec.shield_margin) == ("random+shield_m0.1", 0.1)
+    assert make_pilot_factory(spec)(0).shield.config.margin == 0.1
+    default = plan_evaluation(replace(cfg, shield_margin=ShieldConfig.margin)).policies[0]
+    assert default.name == "random+shield"
+    assert make_pilot_factory(default)(0).shield.config == ShieldConfig()
+
+
 def test_help_explains_the_flags():
     out = subprocess.run([*CLI, "--help"], capture_output=True, text=True, timeout=60).stdout
     for flag in (
@@ -113,6 +137,7 @@ def test_help_explains_the_flags():
         "--record_repo_id",
         "--output_dir",
         "--shield",
+        "--shield_margin",
         "window_frontier (memoryless), random",
     ):
         assert flag in out

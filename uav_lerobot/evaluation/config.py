@@ -10,6 +10,7 @@ from typing import Any
 from uav_lerobot.evaluation.metrics import DEFAULT_COVERAGE_TIMES, report_times
 from uav_lerobot.evaluation.policies import PolicySpec, resolve_policies
 from uav_lerobot.evaluation.runner import EpisodeJob, RunSettings
+from uav_lerobot.experts.shield import ShieldConfig
 from uav_lerobot.scenes.catalog import TEST_SCENES, load_scene
 from uav_lerobot.scenes.spawns import evaluation_start_indices
 
@@ -71,6 +72,9 @@ class EvalConfig:
     # Fly every policy through the footprint shield, a memoryless safety filter on the drone's
     # own map (uav_lerobot/experts/shield.py); labels get "+shield".
     shield: bool = False
+    # The shield's margin (m): the closest gap it allows between the body and the mapped walls;
+    # a value other than the default adds it to the labels ("+shield_m0.1").
+    shield_margin: float = ShieldConfig.margin
     # Save every rollout into a LeRobot dataset with this repo id (all feature keys).
     record_repo_id: str | None = None
     # Root folder of that dataset (default: $HF_LEROBOT_HOME/<record_repo_id>, like uav-record).
@@ -153,6 +157,10 @@ def plan_evaluation(cfg: EvalConfig) -> EvalPlan:
         )
     if cfg.record_root is not None and cfg.record_repo_id is None:
         raise ValueError("--record_root needs --record_repo_id")
+    if cfg.shield_margin < 0:
+        raise ValueError(f"--shield_margin must be >= 0, got {cfg.shield_margin}")
+    if cfg.shield_margin != ShieldConfig.margin and not cfg.shield:
+        raise ValueError("--shield_margin applies to the shield: give --shield=true too")
     names = _split(cfg.policy.name)
     paths = _split(cfg.policy.path)
     policies = resolve_policies(
@@ -161,6 +169,7 @@ def plan_evaluation(cfg: EvalConfig) -> EvalPlan:
         cfg.observations,
         cfg.frontier_mode,
         shield=cfg.shield,
+        shield_margin=cfg.shield_margin,
     )
     scenes = tuple(dict.fromkeys(_split(cfg.scenes)))
     if not scenes:

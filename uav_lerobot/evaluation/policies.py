@@ -41,6 +41,7 @@ class PolicySpec:
     path: str | None = None  # checkpoint directory
     policy_type: str | None = None  # checkpoint config.json "type"
     shield: bool = False  # actions through the footprint shield (uav_lerobot.experts.shield)
+    shield_margin: float | None = None  # the shield's margin (m); None: ShieldConfig's default
 
 
 class RandomPilot(ScriptedPilot):
@@ -67,13 +68,15 @@ def resolve_policies(
     observations: str | None = None,
     frontier_mode: str = "standard",
     shield: bool = False,
+    shield_margin: float | None = None,
 ) -> list[PolicySpec]:
     """Specs for built-in baselines ``names`` then checkpoints ``paths``, with unique labels.
 
     Baselines fly with ``observations`` (default O4; the frontier expert ignores them);
     checkpoints with the set recorded in their config. The frontier expert runs in
     ``frontier_mode`` (labelled ``frontier_<mode>`` unless ``standard``). With ``shield`` every
-    policy flies through the footprint shield and its label ends in ``+shield``. Raises
+    policy flies through the footprint shield and its label ends in ``+shield``
+    (``+shield_m<margin>`` when ``shield_margin`` is not the shield's default). Raises
     ``ValueError`` for unknown baselines or modes, unreadable checkpoints or unsupported policy
     types, and when nothing is given.
     """
@@ -113,7 +116,16 @@ def resolve_policies(
             )
         )
     if shield:
-        specs = [replace(spec, name=f"{spec.name}+shield", shield=True) for spec in specs]
+        from uav_lerobot.experts.shield import ShieldConfig
+
+        if shield_margin is None or shield_margin == ShieldConfig.margin:
+            suffix, shield_margin = "+shield", None
+        else:
+            suffix = f"+shield_m{shield_margin:g}"
+        specs = [
+            replace(spec, name=f"{spec.name}{suffix}", shield=True, shield_margin=shield_margin)
+            for spec in specs
+        ]
     seen: dict[str, int] = {}
     unique = []
     for spec in specs:
@@ -134,9 +146,10 @@ def make_pilot_factory(spec: PolicySpec, device: str = "cpu") -> PilotFactory:
     factory = _bare_pilot_factory(spec, device)
     if not spec.shield:
         return factory
-    from uav_lerobot.experts.shield import ShieldedPilot
+    from uav_lerobot.experts.shield import FootprintShield, ShieldConfig, ShieldedPilot
 
-    return lambda seed: ShieldedPilot(factory(seed))
+    config = ShieldConfig() if spec.shield_margin is None else ShieldConfig(spec.shield_margin)
+    return lambda seed: ShieldedPilot(factory(seed), FootprintShield(config))
 
 
 def _bare_pilot_factory(spec: PolicySpec, device: str) -> PilotFactory:
