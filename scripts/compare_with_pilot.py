@@ -87,9 +87,9 @@ def main() -> None:
     args = parse_args()
     policy = load_checkpoint_pilot(args.policy_path)
     _, keys = checkpoint_summary(args.policy_path)
+    shield = ShieldConfig(margin=args.shield_margin) if args.shield else None
     for item in args.starts.split(","):
         scene, start = item.rsplit(":", 1)
-        shield = ShieldConfig(margin=args.shield_margin) if args.shield else None
         rows = compare(policy, keys, scene, int(start), args.steps, args.seed, shield)
         print(f"{scene} start {start}: {len(rows)} steps")
         print(

@@ -21,6 +21,19 @@ REPO_ROOT = Path(__file__).resolve().parents[2]
 SHORT = ["--expert=reactive", "--scene=tiny", "--progress=false"]
 
 
+def seeded_on_tiny(expert: str, root: Path, *extra: str) -> list[str]:
+    """uav-record flags for seed-0 episodes of ``expert`` on tiny into ``root``."""
+    return [
+        f"--expert={expert}",
+        "--scene=tiny",
+        "--repo-id=local/cli",
+        f"--root={root}",
+        "--seed=0",
+        *extra,
+        "--progress=false",
+    ]
+
+
 def load(root: Path, repo_id: str = "local/cli"):
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
@@ -248,15 +261,7 @@ def test_lerobot_dataset_viz_writes_an_rrd(two_datasets: tuple[Path, Path], tmp_
 
 def test_frontier_episode(tmp_path: Path) -> None:
     root = tmp_path / "ds"
-    args = [
-        "--expert=frontier_challenging",
-        "--scene=tiny",
-        "--repo-id=local/cli",
-        f"--root={root}",
-        "--seed=0",
-        "--time-limit-s=10",
-        "--progress=false",
-    ]
+    args = seeded_on_tiny("frontier_challenging", root, "--time-limit-s=10")
     assert main(args) == 0
     (prov,) = episode_provenance(root)
     assert (prov["expert"], prov["mode"], prov["pilot"]) == (
@@ -270,14 +275,7 @@ def test_frontier_episode(tmp_path: Path) -> None:
 
 def test_window_frontier_episode(tmp_path: Path) -> None:
     root = tmp_path / "ds"
-    args = [
-        "--expert=window_frontier",
-        "--scene=tiny",
-        "--repo-id=local/cli",
-        f"--root={root}",
-        "--seed=0",
-        "--progress=false",
-    ]
+    args = seeded_on_tiny("window_frontier", root)
     assert main(args) == 0
     (prov,) = episode_provenance(root)
     assert (prov["expert"], prov["pilot"]) == ("window_frontier", "window_frontier")
@@ -305,18 +303,14 @@ def test_dagger_records_with_a_trained_checkpoint(
     trained_uav_bc_checkpoint: Path, tmp_path: Path
 ) -> None:
     root = tmp_path / "ds"
-    args = [
-        "--expert=frontier",
-        "--scene=tiny",
-        "--repo-id=local/cli",
-        f"--root={root}",
-        "--seed=0",
+    args = seeded_on_tiny(
+        "frontier",
+        root,
         "--episodes=2",
         "--time-limit-s=5",
         f"--learner-path={trained_uav_bc_checkpoint}",
         "--beta=0.25",
-        "--progress=false",
-    ]
+    )
     assert main(args) == 0
     provs = episode_provenance(root)
     assert [p["seed"] for p in provs] == [0, 1]
@@ -332,20 +326,17 @@ def test_dagger_records_with_a_trained_checkpoint(
 @pytest.mark.slow
 def test_dagger_with_a_shielded_learner(trained_uav_bc_checkpoint: Path, tmp_path: Path) -> None:
     root = tmp_path / "ds"
-    args = [
-        "--expert=window_frontier",
-        "--scene=tiny",
-        "--repo-id=local/cli",
-        f"--root={root}",
-        "--seed=0",
+    args = seeded_on_tiny(
+        "window_frontier",
+        root,
         "--episodes=2",
         "--time-limit-s=30",
         f"--learner-path={trained_uav_bc_checkpoint}",
         "--learner-shield=true",
-        "--progress=false",
-    ]
+    )
     assert main(args) == 0
     provs = episode_provenance(root)
+    assert [p["seed"] for p in provs] == [0, 1]
     for p in provs:
         assert p["learner_shield"] is True and p["pilot"] == "dagger_window_frontier"
         assert p["learner_steps"] == p["steps"] and not p["collided"], p

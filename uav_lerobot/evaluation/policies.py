@@ -17,6 +17,7 @@ import numpy as np
 from uav_lerobot.envs.observations import resolve_observation_keys
 from uav_lerobot.evaluation.checkpoint import checkpoint_summary, load_checkpoint_pilot
 from uav_lerobot.experts.base import ScriptedPilot
+from uav_lerobot.experts.shield import FootprintShield, ShieldConfig, ShieldedPilot
 
 if TYPE_CHECKING:
     from uav_lerobot.envs.explore_env import ExploreEnv
@@ -41,7 +42,7 @@ class PolicySpec:
     path: str | None = None  # checkpoint directory
     policy_type: str | None = None  # checkpoint config.json "type"
     shield: bool = False  # actions through the footprint shield (uav_lerobot.experts.shield)
-    shield_margin: float | None = None  # the shield's margin (m); None: ShieldConfig's default
+    shield_margin: float = ShieldConfig.margin  # the shield's margin (m)
 
 
 class RandomPilot(ScriptedPilot):
@@ -68,7 +69,7 @@ def resolve_policies(
     observations: str | None = None,
     frontier_mode: str = "standard",
     shield: bool = False,
-    shield_margin: float | None = None,
+    shield_margin: float = ShieldConfig.margin,
 ) -> list[PolicySpec]:
     """Specs for built-in baselines ``names`` then checkpoints ``paths``, with unique labels.
 
@@ -116,12 +117,8 @@ def resolve_policies(
             )
         )
     if shield:
-        from uav_lerobot.experts.shield import ShieldConfig
-
-        if shield_margin is None or shield_margin == ShieldConfig.margin:
-            suffix, shield_margin = "+shield", None
-        else:
-            suffix = f"+shield_m{shield_margin:g}"
+        default = shield_margin == ShieldConfig.margin
+        suffix = "+shield" if default else f"+shield_m{shield_margin:g}"
         specs = [
             replace(spec, name=f"{spec.name}{suffix}", shield=True, shield_margin=shield_margin)
             for spec in specs
@@ -146,9 +143,7 @@ def make_pilot_factory(spec: PolicySpec, device: str = "cpu") -> PilotFactory:
     factory = _bare_pilot_factory(spec, device)
     if not spec.shield:
         return factory
-    from uav_lerobot.experts.shield import FootprintShield, ShieldConfig, ShieldedPilot
-
-    config = ShieldConfig() if spec.shield_margin is None else ShieldConfig(spec.shield_margin)
+    config = ShieldConfig(margin=spec.shield_margin)
     return lambda seed: ShieldedPilot(factory(seed), FootprintShield(config))
 
 
