@@ -10,7 +10,7 @@ import pytest
 from uav_lerobot.envs.explore_env import ExploreEnv
 from uav_lerobot.evaluation.policies import RandomPilot
 from uav_lerobot.experts.frontier import sensors
-from uav_lerobot.experts.shield import FootprintShield, ShieldedPilot
+from uav_lerobot.experts.shield import FootprintShield, ShieldConfig, ShieldedPilot
 from uav_lerobot.mapping.cells import CellState
 
 
@@ -59,3 +59,39 @@ def test_the_shield_holds_a_move_into_unseen_space_and_has_no_memory(env) -> Non
     blind = shield.filter(replace(s, states=np.full_like(s.states, CellState.UNKNOWN)), go)
     assert blind[0] < go[0]
     assert np.array_equal(shield.filter(s, go), seen)  # the blind step left nothing behind
+
+
+def test_the_env_option_flies_exactly_what_a_shielded_pilot_flies() -> None:
+    """``ExploreEnv(shield_margin=m)`` filters inside ``step`` what ``ShieldedPilot`` filters
+    before it: the same random actions give the same flight, step for step."""
+    margin = 0.1
+    outside = ExploreEnv(scene="tiny", observations="O4")
+    inside = ExploreEnv(scene="tiny", observations="O4", shield_margin=margin)
+    pilot = ShieldedPilot(RandomPilot(5), FootprintShield(ShieldConfig(margin=margin)))
+    wanted_actions = RandomPilot(5)
+    obs, _ = outside.reset(seed=5)
+    inside.reset(seed=5)
+    pilot.reset(outside)
+    wanted_actions.reset(inside)
+    interventions = 0
+    for _ in range(120):
+        executed = pilot.act(outside, obs)
+        obs, reward, terminated, _, info = outside.step(executed)
+        _, reward_in, terminated_in, _, info_in = inside.step(wanted_actions.act(inside, obs))
+        assert np.array_equal(info_in["executed_action"], executed)
+        assert np.array_equal(info_in["pose"], info["pose"]) and reward_in == reward
+        assert terminated_in == terminated
+        interventions += info_in["shield_intervened"]
+        if terminated:
+            break
+    assert interventions == pilot.interventions > 0
+    assert not info_in["collided"]
+
+
+def test_the_env_option_is_off_by_default_and_refuses_a_negative_margin() -> None:
+    env = ExploreEnv(scene="tiny")
+    env.reset(seed=0)
+    info = env.step(np.array([1.0, 0.0], np.float32))[4]
+    assert env.shield is None and "executed_action" not in info
+    with pytest.raises(ValueError, match="shield_margin must be >= 0"):
+        ExploreEnv(scene="tiny", shield_margin=-0.1)

@@ -13,6 +13,7 @@ import torch
 
 from uav_lerobot.rl import cli
 from uav_lerobot.rl.buffer import ReplayBuffer
+from uav_lerobot.rl.curves import append_row
 from uav_lerobot.rl.evaluate import evaluate
 from uav_lerobot.rl.layout import last_checkpoint
 from uav_lerobot.rl.policy import load_start_policy
@@ -81,6 +82,36 @@ def test_a_run_writes_checkpoints_curves_and_evaluations(tmp_path: Path, capsys)
     # Only the newest checkpoint keeps the (large) replay buffer.
     assert (last / "training_state" / "replay_buffer.npz").exists()
     assert not (out / "checkpoints/000000400/training_state/replay_buffer.npz").exists()
+
+
+def test_a_shielded_run_flies_through_the_shield_and_logs_how_often(tmp_path: Path) -> None:
+    """Random prefill in the open room: bare, 15 s episodes mostly end in a wall; through the
+    shield none does, and curves.csv says which share of steps the shield changed."""
+    flags = {"steps": 480, "log_freq": 240, "save_freq": 480, "eval.freq": 0}
+    out = tmp_path / "run"
+    assert cli.main(_args(out, **flags, **{"env.shield_margin": 0.1})) == 0
+    rows = _rows(out / "curves.csv")
+    assert [int(r["episodes"]) for r in rows] == [4, 4]  # all four last their 15 s
+    assert all(float(r["collision_rate"]) == 0.0 for r in rows)
+    assert all(0.0 < float(r["shield_rate"]) <= 1.0 for r in rows)
+    saved = json.loads((last_checkpoint(out) / "pretrained_model/train_config.json").read_text())
+    assert saved["env"]["shield_margin"] == 0.1
+    bare = tmp_path / "bare"
+    assert cli.main(_args(bare, **flags)) == 0
+    bare_rows = _rows(bare / "curves.csv")
+    assert any(float(r["collision_rate"]) > 0.5 for r in bare_rows)
+    assert all(r["shield_rate"] == "" for r in bare_rows)
+
+
+def test_curves_rows_follow_the_header_already_on_disk(tmp_path: Path) -> None:
+    """A run resumed by a version with more columns appends under the old header."""
+    path = tmp_path / "curves.csv"
+    path.write_text("env_steps,coverage\n100,0.5\n")
+    append_row(path, {"env_steps": 200, "coverage": 0.6, "shield_rate": 0.1})
+    assert _rows(path) == [
+        {"env_steps": "100", "coverage": "0.5"},
+        {"env_steps": "200", "coverage": "0.6"},
+    ]
 
 
 def test_resume_continues_from_the_saved_state(tmp_path: Path) -> None:
@@ -183,6 +214,8 @@ def test_bad_invocations_are_refused_with_a_reason(tmp_path: Path, capsys) -> No
     assert "--offline.bc_weight needs demonstrations" in capsys.readouterr().err
     assert cli.main(["--from-scratch=true", "--offline.bc_weight=-1"]) == 2
     assert "must be >= 0" in capsys.readouterr().err
+    assert cli.main(["--from-scratch=true", "--env.shield_margin=-0.1"]) == 2
+    assert "--env.shield_margin must be >= 0" in capsys.readouterr().err
 
 
 @pytest.mark.slow

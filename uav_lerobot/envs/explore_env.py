@@ -33,6 +33,8 @@ from uav_lerobot.envs.observations import (
 from uav_lerobot.envs.render import TopDownRenderer
 from uav_lerobot.envs.rewards import RewardWeights, is_idle, reward_terms
 from uav_lerobot.envs.scene_runtime import SceneRuntime, scene_runtime_factory
+from uav_lerobot.experts.frontier import sensors
+from uav_lerobot.experts.shield import FootprintShield, ShieldConfig
 from uav_lerobot.sim.spec import DEFAULT_CAMERA, DEFAULT_CLOCK, DroneSpec
 
 SpawnSpec = str | int | tuple[float, float, float]
@@ -68,6 +70,11 @@ class ExploreEnv(gym.Env):
         reward_weights: the reward's weights (thesis defaults).
         time_limit_s: truncation time (s of sim time).
         depth_noise_std: Gaussian noise (m) added to depth readings; 0 (off) by default.
+        shield_margin: run every action through the footprint shield
+            (:class:`~uav_lerobot.experts.shield.FootprintShield`) with this margin (m) before it
+            is flown; ``info`` then holds ``executed_action`` and ``shield_intervened``. ``None``
+            (default): off. The same filter as ``uav-eval --shield=true``, inside the env, so
+            that training envs (``uav-finetune --env.shield_margin``) fly through it too.
         render_mode: ``"rgb_array"`` for :meth:`render`.
         seed: seeds the env's random generator (like ``reset(seed=...)`` on the first reset).
     """
@@ -85,6 +92,7 @@ class ExploreEnv(gym.Env):
         reward_weights: RewardWeights | dict[str, float] | None = None,
         time_limit_s: float = 1500.0,
         depth_noise_std: float = 0.0,
+        shield_margin: float | None = None,
         render_mode: str | None = None,
         seed: int | None = None,
     ) -> None:
@@ -99,6 +107,8 @@ class ExploreEnv(gym.Env):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         if depth_noise_std < 0:
             raise ValueError(f"depth_noise_std must be >= 0, got {depth_noise_std}")
+        if shield_margin is not None and shield_margin < 0:
+            raise ValueError(f"shield_margin must be >= 0 (or None: off), got {shield_margin}")
         self.observation_keys = resolve_observation_keys(observations)
         self.controller = controller
         self.spawn = spawn
@@ -108,6 +118,11 @@ class ExploreEnv(gym.Env):
         self.reward_weights = reward_weights or RewardWeights()
         self.time_limit_s = float(time_limit_s)
         self.depth_noise_std = float(depth_noise_std)
+        self.shield = (
+            None
+            if shield_margin is None
+            else FootprintShield(ShieldConfig(margin=float(shield_margin)))
+        )
         self.render_mode = render_mode
         self.clock = DEFAULT_CLOCK
         self.camera_spec = DEFAULT_CAMERA
@@ -267,10 +282,19 @@ class ExploreEnv(gym.Env):
     def step(
         self, action: np.ndarray
     ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
-        """Fly one policy step, sense, update the map, and score it."""
+        """Fly one policy step (through the shield, when on), sense, update the map, score it."""
         rt = self.runtime
         forward = min(max(float(action[0]), 0.0), 1.0)
         yaw_rate = min(max(float(action[1]), -1.0), 1.0)
+        shield_info: dict[str, Any] = {}
+        if self.shield is not None:
+            wanted = np.array([forward, yaw_rate], np.float32)
+            executed = self.shield.filter(sensors(self), wanted)
+            forward, yaw_rate = float(executed[0]), float(executed[1])
+            shield_info = {
+                "executed_action": executed,
+                "shield_intervened": not np.array_equal(executed, wanted),
+            }
         collided = rt.world.step(forward, yaw_rate)
         ep = self._episode
         ep.steps += 1
@@ -296,7 +320,8 @@ class ExploreEnv(gym.Env):
         reward = float(sum(terms.values()))
         terminated = collided or coverage >= w.success_coverage
         truncated = (not terminated) and ep.steps * self.clock.policy_dt >= self.time_limit_s - 1e-9
-        return self._observation(), reward, terminated, truncated, self._info(terms)
+        info = self._info(terms) | shield_info
+        return self._observation(), reward, terminated, truncated, info
 
     def render(self) -> np.ndarray | None:
         """Top-down HxWx3 uint8 view: the occupancy grid, the trajectory and the drone."""

@@ -9,7 +9,9 @@ wall is slowed, stripped of its turn or held; when that leaves the drone (nearly
 guard's escape move is taken instead.
 
 The window-frontier pilot applies it to its own actions; :class:`ShieldedPilot` applies it to
-any other pilot's, e.g. a trained policy in ``uav-eval --shield=true`` (docs/evaluation.md).
+any other pilot's, e.g. a trained policy in ``uav-eval --shield=true`` (docs/evaluation.md);
+``ExploreEnv(shield_margin=...)`` applies it inside the env, to every action it is given (the
+training envs of ``uav-finetune --env.shield_margin``, docs/sac.md).
 """
 
 from __future__ import annotations

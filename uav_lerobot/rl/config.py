@@ -42,6 +42,11 @@ class EnvSection:
     controller: str = "ideal"
     # Episode time limit (s of sim time).
     time_limit_s: float = 1500.0
+    # Fly every action through the footprint shield with this margin (m), in training and in
+    # the periodic evaluation; the buffer stores the policy's action, so the shield is part of
+    # the env the policy learns in (unset: off). Evaluate with uav-eval --shield=true
+    # --shield-margin=<the same>.
+    shield_margin: float | None = None
     # Parallel envs of the batched vector env.
     num_envs: int = 8
     # Worker processes besides this one (1 uses both cores of a 2-core machine).
@@ -169,6 +174,8 @@ class FinetuneConfig:
             raise ValueError(
                 "--prefill, --updates_per_step and --critic_warmup_updates must be >= 0"
             )
+        if self.env.shield_margin is not None and self.env.shield_margin < 0:
+            raise ValueError(f"--env.shield_margin must be >= 0, got {self.env.shield_margin}")
         if not 0.0 < self.offline.ratio < 1.0:
             raise ValueError(f"--offline.ratio must be in (0, 1), got {self.offline.ratio}")
         if self.offline.bc_weight < 0:

@@ -30,6 +30,7 @@ COLUMNS: tuple[str, ...] = (
     "env_steps_per_s",
     "updates_per_s",
     "bc_loss",  # only with --offline.bc_weight
+    "shield_rate",  # only with --env.shield_margin: share of env steps the shield changed
 )
 #: Panels of ``curves.png``: (column, title, y label).
 PANELS: tuple[tuple[str, str, str], ...] = (
@@ -58,8 +59,12 @@ EVAL_COLUMNS: tuple[str, ...] = (
 
 
 def append_row(path: Path, row: Mapping[str, Any], columns: Sequence[str] = COLUMNS) -> None:
-    """Append one row (missing columns empty) to the CSV at ``path``, writing the header first."""
+    """Append one row (missing columns empty) to the CSV at ``path``, writing the header first;
+    a CSV that exists keeps its own header (a run resumed by a version with other columns)."""
     new = not path.exists()
+    if not new:
+        with path.open(newline="") as f:
+            columns = next(csv.reader(f), None) or list(columns)
     with path.open("a", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(columns), extrasaction="ignore")
         if new:

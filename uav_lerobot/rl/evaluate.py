@@ -40,9 +40,11 @@ def evaluate(
     starts: int,
     controller: str = "ideal",
     time_limit_s: float = 1500.0,
+    shield_margin: float | None = None,
 ) -> EvaluationResult:
     """Fly the deterministic policy from evaluation starts ``0..starts-1`` of ``scene``, all
-    episodes stepped together (one batched forward pass per step)."""
+    episodes stepped together (one batched forward pass per step), through the footprint
+    shield when ``shield_margin`` is set."""
     envs = [
         ExploreEnv(
             scene=scene,
@@ -50,6 +52,7 @@ def evaluate(
             controller=controller,
             spawn=i,
             time_limit_s=time_limit_s,
+            shield_margin=shield_margin,
         )
         for i in range(starts)
     ]

@@ -55,12 +55,23 @@ class RunningStats:
     coverage: list[float] = field(default_factory=list)
     success: list[bool] = field(default_factory=list)
     collided: list[bool] = field(default_factory=list)
+    shield_interventions: int = 0
+    shielded_steps: int = 0
     updates: dict[str, list[float]] = field(default_factory=dict)
 
     def add_update(self, scalars: dict[str, float]) -> None:
         """Remember one update's scalars."""
         for key, value in scalars.items():
             self.updates.setdefault(key, []).append(value)
+
+    def count_shield(self, infos: dict[str, Any]) -> None:
+        """Count one vector step's shielded env-steps and the shield's interventions (the
+        envs whose episode ended report theirs in ``final_info``)."""
+        for batch in (infos, infos.get("final_info", {})):
+            if "shield_intervened" in batch:
+                reported = batch["_shield_intervened"]
+                self.shielded_steps += int(reported.sum())
+                self.shield_interventions += int(batch["shield_intervened"][reported].sum())
 
     def row(self) -> dict[str, Any]:
         """Means for a ``curves.csv`` row (``None`` where nothing happened)."""
@@ -74,6 +85,9 @@ class RunningStats:
             "coverage": mean(self.coverage),
             "success_rate": mean(self.success),
             "collision_rate": mean(self.collided),
+            "shield_rate": (
+                self.shield_interventions / self.shielded_steps if self.shielded_steps else None
+            ),
         }
         row.update({key: mean(values) for key, values in self.updates.items()})
         return row
@@ -96,6 +110,7 @@ def _env_kwargs(cfg: FinetuneConfig, observations: str) -> dict[str, Any]:
         "controller": cfg.env.controller,
         "spawn": "train",
         "time_limit_s": cfg.env.time_limit_s,
+        "shield_margin": cfg.env.shield_margin,
     }
 
 
@@ -245,6 +260,7 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
             done = terminations | truncations
             buffer.add(actions, rewards, terminations, truncations, next_obs, _finals(infos, done))
             episode_return += rewards
+            stats.count_shield(infos)
             for e in np.flatnonzero(done):
                 final = infos["final_info"]
                 stats.returns.append(float(episode_return[e]))
@@ -312,6 +328,7 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
                     cfg.eval.starts,
                     cfg.env.controller,
                     cfg.eval.time_limit_s,
+                    cfg.env.shield_margin,
                 )
                 append_row(evals_csv, result.row(counters["env_steps"]), EVAL_COLUMNS)
                 counters["next_eval"] += cfg.eval.freq
