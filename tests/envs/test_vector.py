@@ -176,11 +176,39 @@ def test_stacked_infos_match_gymnasium_add_info() -> None:
     expected: dict = {}
     for i, info in enumerate(infos):
         expected = venv._add_info(expected, info, i)
-    got = _stack_infos(infos)
+    _assert_same_infos(_stack_infos(infos), expected)
+    venv.close()
+
+
+def _assert_same_infos(got: dict, expected: dict) -> None:
     assert got.keys() == expected.keys()
     for key, value in expected.items():
+        if isinstance(value, dict):
+            _assert_same_infos(got[key], value)
+            continue
         assert got[key].dtype == value.dtype, key
-        np.testing.assert_array_equal(got[key], value)
+        if key == "final_obs":  # an object array of observation dicts (None: not ended)
+            for g, e in zip(got[key], value, strict=True):
+                assert (g is None) == (e is None)
+                for k in e or {}:
+                    np.testing.assert_array_equal(g[k], e[k])
+        else:
+            np.testing.assert_array_equal(got[key], value)
+
+
+def test_final_infos_match_gymnasium_add_info() -> None:
+    """Envs 0 and 2 of 4 ended: ``final_obs`` / ``final_info`` as ``_add_info`` builds them."""
+    env = ExploreEnv(**KWARGS)
+    obs, _ = env.reset(seed=0)
+    ended = []
+    for i in (0, 2):
+        obs, _, _, _, info = env.step(np.array([0.5, 0.2 * i], np.float32))
+        ended.append((i, obs, info))
+    venv = BatchedVectorEnv(4, KWARGS, num_workers=0)
+    expected: dict = {}
+    for i, obs, info in ended:
+        expected = venv._add_info(expected, {"final_obs": obs, "final_info": info}, i)
+    _assert_same_infos(venv._finals(ended), expected)
     venv.close()
 
 

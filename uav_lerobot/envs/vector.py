@@ -510,6 +510,22 @@ class BatchedVectorEnv(VectorEnv):
         infos.update({key: value.copy() for key, value in self._stacked_extras.items()})
         return infos
 
+    def _finals(self, ended: list[tuple[int, dict, dict]]) -> dict[str, Any]:
+        """``final_obs`` (an object array of the ended envs' last observations) and
+        ``final_info`` (their last infos, batched), each with its mask, as ``_add_info`` builds
+        them one env at a time."""
+        final_obs = np.full(self.num_envs, None, dtype=object)
+        final_infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        mask = np.zeros(self.num_envs, dtype=np.bool_)
+        for i, obs, info in ended:
+            final_obs[i], final_infos[i], mask[i] = obs, info, True
+        return {
+            "final_obs": final_obs,
+            "_final_obs": mask,
+            "final_info": _stack_infos(final_infos),
+            "_final_info": mask.copy(),
+        }
+
     def _apply(self, changed: list[tuple[int, dict]]) -> None:
         for i, extra in changed:
             self._extras[i] = extra
@@ -610,13 +626,13 @@ class BatchedVectorEnv(VectorEnv):
         finally:  # even when a local env fails, take the workers' replies off their pipes
             worker_replies = [self._step_reply(w) for w in range(len(self._conns))]
         replies += [r for r in worker_replies if r is not None]
-        finals: dict[str, Any] = {}
-        for changed, ended in replies:
-            for i, obs, info in ended:
-                finals = self._add_info(finals, {"final_obs": obs, "final_info": info}, i)
+        ended = []
+        for changed, group_ended in replies:
+            ended += group_ended
             self._apply(changed)
         infos = self._infos()
-        infos.update(finals)
+        if ended:
+            infos.update(self._finals(ended))
         a = self._arrays
         return (
             self._observations(),
