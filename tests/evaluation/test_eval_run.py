@@ -147,6 +147,8 @@ def test_the_shield_keeps_the_random_policy_from_colliding(tmp_path):
     assert all(r.collided for r in bare) and all(r.policy == "random" for r in bare)
     assert not any(r.collided for r in shielded)
     assert all(r.policy == "random+shield" and r.time_s == 20.0 for r in shielded)
+    assert all(r.shield_interventions is None for r in bare)
+    assert all(0 < r.shield_interventions <= r.steps for r in shielded)
     assert [r.seed for r in bare] == [r.seed for r in shielded]
 
 

@@ -46,6 +46,7 @@ class EpisodeRecord:
     termination: str  # "collision", "success" or "timeout"
     coverage_at: dict[float, float] = field(default_factory=dict)  # time s -> coverage %
     auc: float = 0.0  # time-averaged coverage over [0, time limit], %
+    shield_interventions: int | None = None  # steps the shield changed (None: not shielded)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (``return`` for the return, coverage-at keys as strings)."""
