@@ -77,9 +77,13 @@ def test_the_env_option_flies_exactly_what_a_shielded_pilot_flies() -> None:
     for _ in range(120):
         executed = pilot.act(outside, obs)
         obs, reward, terminated, _, info = outside.step(executed)
-        _, reward_in, terminated_in, _, info_in = inside.step(wanted_actions.act(inside, obs))
+        wanted = wanted_actions.act(inside, obs)
+        _, reward_in, terminated_in, _, info_in = inside.step(wanted)
         assert np.array_equal(info_in["executed_action"], executed)
-        assert np.array_equal(info_in["pose"], info["pose"]) and reward_in == reward
+        assert np.array_equal(info_in["pose"], info["pose"])
+        assert reward_in == pytest.approx(reward + info_in["reward_shield"])
+        change = np.abs(np.clip(wanted, [0, -1], [1, 1]) - executed).sum()
+        assert info_in["reward_shield"] == pytest.approx(-0.5 * change)
         assert terminated_in == terminated
         interventions += info_in["shield_intervened"]
         if terminated:
@@ -92,6 +96,6 @@ def test_the_env_option_is_off_by_default_and_refuses_a_negative_margin() -> Non
     env = ExploreEnv(scene="tiny")
     env.reset(seed=0)
     info = env.step(np.array([1.0, 0.0], np.float32))[4]
-    assert env.shield is None and "executed_action" not in info
+    assert env.shield is None and "executed_action" not in info and "reward_shield" not in info
     with pytest.raises(ValueError, match="shield_margin must be >= 0"):
         ExploreEnv(scene="tiny", shield_margin=-0.1)

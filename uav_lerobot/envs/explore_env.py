@@ -72,9 +72,11 @@ class ExploreEnv(gym.Env):
         depth_noise_std: Gaussian noise (m) added to depth readings; 0 (off) by default.
         shield_margin: run every action through the footprint shield
             (:class:`~uav_lerobot.experts.shield.FootprintShield`) with this margin (m) before it
-            is flown; ``info`` then holds ``executed_action`` and ``shield_intervened``. ``None``
-            (default): off. The same filter as ``uav-eval --shield=true``, inside the env, so
-            that training envs (``uav-finetune --env.shield_margin``) fly through it too.
+            is flown; ``info`` then holds ``executed_action`` and ``shield_intervened``, and the
+            reward a ``shield`` term for how far the shield moved the action
+            (:mod:`~uav_lerobot.envs.rewards`). ``None`` (default): off. The same filter as
+            ``uav-eval --shield=true``, inside the env, so that training envs
+            (``uav-finetune --env.shield_margin``) fly through it too.
         render_mode: ``"rgb_array"`` for :meth:`render`.
         seed: seeds the env's random generator (like ``reset(seed=...)`` on the first reset).
     """
@@ -287,13 +289,15 @@ class ExploreEnv(gym.Env):
         forward = min(max(float(action[0]), 0.0), 1.0)
         yaw_rate = min(max(float(action[1]), -1.0), 1.0)
         shield_info: dict[str, Any] = {}
+        shield_change = None
         if self.shield is not None:
             wanted = np.array([forward, yaw_rate], np.float32)
             executed = self.shield.filter(sensors(self), wanted)
             forward, yaw_rate = float(executed[0]), float(executed[1])
+            shield_change = float(np.abs(wanted - executed).sum())
             shield_info = {
                 "executed_action": executed,
-                "shield_intervened": not np.array_equal(executed, wanted),
+                "shield_intervened": shield_change > 0.0,
             }
         collided = rt.world.step(forward, yaw_rate)
         ep = self._episode
@@ -316,6 +320,7 @@ class ExploreEnv(gym.Env):
             coverage,
             new_room,
             is_idle(forward, yaw_rate, w.idle_threshold),
+            shield_change,
         )
         reward = float(sum(terms.values()))
         terminated = collided or coverage >= w.success_coverage

@@ -23,8 +23,8 @@ from uav_lerobot.data.recorder import DEFAULT_TASK
 from uav_lerobot.envs.explore_env import ExploreEnv
 from uav_lerobot.evaluation.metrics import EpisodeRecord, coverage_curve_stats
 from uav_lerobot.evaluation.policies import PilotFactory, PolicySpec, make_pilot_factory
-from uav_lerobot.experts.shield import ShieldedPilot
 from uav_lerobot.evaluation.visitation import PackedMask, observed_mask, swept_mask
+from uav_lerobot.experts.shield import ShieldedPilot
 from uav_lerobot.mapping.grid import GridSpec
 from uav_lerobot.sim.spec import DEFAULT_DRONE
 

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from uav_lerobot.envs.observations import OBSERVATION_SETS
+from uav_lerobot.envs.rewards import RewardWeights
 
 FINETUNE_LR, FINETUNE_TEMPERATURE = 1e-5, 0.01
 SCRATCH_LR, SCRATCH_TEMPERATURE = 3e-4, 0.2
@@ -47,6 +48,9 @@ class EnvSection:
     # the env the policy learns in (unset: off). Evaluate with uav-eval --shield=true
     # --shield-margin=<the same>.
     shield_margin: float | None = None
+    # Reward weight of the shield term: minus this times how far (L1) the shield moved the
+    # policy's action (envs/rewards.py; only with --env.shield_margin).
+    shield_weight: float = RewardWeights.shield
     # Parallel envs of the batched vector env.
     num_envs: int = 8
     # Worker processes besides this one (1 uses both cores of a 2-core machine).
@@ -176,6 +180,8 @@ class FinetuneConfig:
             )
         if self.env.shield_margin is not None and self.env.shield_margin < 0:
             raise ValueError(f"--env.shield_margin must be >= 0, got {self.env.shield_margin}")
+        if self.env.shield_weight < 0:
+            raise ValueError(f"--env.shield_weight must be >= 0, got {self.env.shield_weight}")
         if not 0.0 < self.offline.ratio < 1.0:
             raise ValueError(f"--offline.ratio must be in (0, 1), got {self.offline.ratio}")
         if self.offline.bc_weight < 0:

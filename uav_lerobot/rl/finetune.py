@@ -111,6 +111,7 @@ def _env_kwargs(cfg: FinetuneConfig, observations: str) -> dict[str, Any]:
         "spawn": "train",
         "time_limit_s": cfg.env.time_limit_s,
         "shield_margin": cfg.env.shield_margin,
+        "reward_weights": {"shield": cfg.env.shield_weight},
     }
 
 
