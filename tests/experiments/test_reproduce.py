@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from uav_lerobot.data.provenance import write_sidecar
+from uav_lerobot.experiments import reproduce
 from uav_lerobot.experiments.reproduce import PRESETS, ReproduceConfig, Reproduction, main
 
 
@@ -35,7 +36,35 @@ def test_trajectory_subsets_go_round_robin_over_scenes_and_keep_augmented_copies
 def test_the_laptop_preset_is_the_full_protocol_on_fewer_starts_and_rl_steps() -> None:
     full, laptop = PRESETS["full"], PRESETS["laptop"]
     assert replace(full, eval_starts=10, rl_steps=100_000) == laptop
+    assert laptop.shielded.rl_steps == 300_000  # the shielded recipe keeps its 300k env steps
     assert ReproduceConfig(preset="laptop").preset == "laptop"
+
+
+def test_a_bc_run_cut_off_resumes_from_its_last_checkpoint_or_starts_again(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    commands: list[list[str]] = []
+    monkeypatch.setattr(reproduce, "run", lambda cmd, log: commands.append([str(c) for c in cmd]))
+    repro = Reproduction(ReproduceConfig(output_dir=tmp_path, preset="quick"))
+    out = tmp_path / "bc_run"
+    last = out / "train/checkpoints/last/pretrained_model"
+    (out / "train").mkdir(parents=True)  # cut off before its first checkpoint
+    assert repro.lerobot_train(out, ["--policy.loss=l2"], steps=40, saves=4) == last
+    fresh = commands.pop()
+    assert not (out / "train").exists()  # lerobot-train refuses an existing output dir
+    assert "--policy.loss=l2" in fresh and "--save_freq=10" in fresh and fresh[-1] == "--steps=40"
+    assert (out / ".trained").exists()
+
+    (out / ".trained").unlink()  # cut off after a checkpoint
+    last.mkdir(parents=True)
+    repro.lerobot_train(out, ["--policy.loss=l2"], steps=40, saves=4)
+    assert commands.pop()[1:] == [
+        f"--config_path={last / 'train_config.json'}",
+        "--resume=true",
+        "--steps=40",
+    ]
+    repro.lerobot_train(out, ["--policy.loss=l2"], steps=40, saves=4)
+    assert commands == []  # finished: cached
 
 
 def test_bad_options_are_refused() -> None:
@@ -53,9 +82,10 @@ def test_quick_reproduction_runs_every_stage_then_skips_them(tmp_path: Path, cap
     first = capsys.readouterr().out
     assert first.count("$ ") >= 10  # every CLI printed before it ran
     times = json.loads((out / "stage_times.json").read_text())
-    assert list(times) == ["data", "ablation", "trajectories", "rl", "report"]
+    assert list(times) == ["data", "ablation", "trajectories", "rl", "shielded", "report"]
     report = (out / "report" / "report.md").read_text()
-    for heading in ("## Ablation", "## Trajectories", "## RL", "## Stage wall times"):
+    headings = ("## Ablation", "## Trajectories", "## RL", "## Shielded", "## Stage wall times")
+    for heading in headings:
         assert heading in report
     assert "python scripts/reproduce.py --preset=quick --stages=data,ablation" in report
     assert "Preset `quick`; evaluation starts per test scene: 1." in report
@@ -70,11 +100,40 @@ def test_quick_reproduction_runs_every_stage_then_skips_them(tmp_path: Path, cap
         "| BC+SAC | tiny |",
     ):
         assert row in report, row
-    for png in ("ablation_coverage.png", "trajectories_coverage.png", "rl_coverage.png"):
-        assert (out / "report" / png).stat().st_size > 5_000
-    assert (out / "rl" / "learning_curves.png").stat().st_size > 10_000
+    shielded = report[report.index("## Shielded") :]
+    assert "`python scripts/reproduce.py --preset=quick --stages=shielded`" in shielded
+    for row in ("| BC (window pilot, L2) | tiny |", "| BC+SAC | tiny |"):
+        assert row in shielded, row
+    pngs = ("ablation", "trajectories", "rl", "shielded")
+    for png in pngs:
+        assert (out / "report" / f"{png}_coverage.png").stat().st_size > 5_000
+    for curves in ("rl", "shielded"):
+        assert (out / curves / "learning_curves.png").stat().st_size > 10_000
+    _check_shielded_recipe(out / "shielded")
     # The ablation's O4 run at 2 trajectories is the trajectory study's n=2 run: trained once.
     assert sorted(p.name for p in (out / "bc").iterdir()) == ["O1_n02", "O4_n01", "O4_n02"]
 
     assert main(["--preset=quick", f"--output_dir={out}", "--workers=1"]) == 0
     assert "$ " not in capsys.readouterr().out  # everything cached: no CLI ran again
+
+
+def _check_shielded_recipe(out: Path) -> None:
+    """The shielded stage ran the recipe it says: successful window-pilot flights without the
+    full images, L2 BC on them, SAC through the shield with them mixed in, shielded evals."""
+    recorded = json.loads((out / "data/window/meta/info.json").read_text())
+    demos = json.loads((out / "data/window_O4/meta/info.json").read_text())
+    assert "observation.images.depth" in recorded["features"]
+    assert not {"observation.images.depth", "observation.images.semantic"} & set(demos["features"])
+    assert demos["total_episodes"] >= 2  # at least one successful flight and its mirror image
+    bc = json.loads((out / "bc/train/checkpoints/last/pretrained_model/config.json").read_text())
+    assert (bc["loss"], bc["optimizer_lr"]) == ("l2", 1e-3)
+    sac = json.loads(
+        (out / "bc_sac/run/checkpoints/last/pretrained_model/train_config.json").read_text()
+    )
+    assert (sac["env"]["shield_margin"], sac["offline"]["repo_id"]) == (0.1, "local/window_O4")
+    assert sac["offline"]["bc_weight"] == 10.0
+    curves = (out / "bc_sac/run/curves.csv").read_text().splitlines()
+    assert "shield_rate" in curves[0].split(",") and len(curves) > 1
+    for name in ("eval_bc", "eval_bc_sac"):
+        config = json.loads((out / name / "results.json").read_text())["config"]
+        assert (config["shield"], config["shield_margin"]) == (True, 0.1)

@@ -84,20 +84,22 @@ def _table(
     return "".join(lines) + "\n"
 
 
-def _bc_rows(
-    runs: Mapping[str, Path],
+def _single_policy_rows(
+    evals: Mapping[str, Path], thesis_settings: Mapping[str, str] | None = None
 ) -> tuple[
     list[tuple[str, str, Mapping[str, Any], str]], dict[str, dict[str, tuple[float, float]]]
 ]:
-    """Table rows and chart bars of the BC runs ``{setting: run folder}`` that were evaluated."""
+    """Table rows and chart bars of one-policy evaluations ``{setting: results.json}`` that
+    exist; each row's thesis setting is ``thesis_settings[setting]`` (default: the setting)."""
     rows, chart = [], {}
-    for setting, folder in runs.items():
-        results = _results(folder / "eval" / "results.json")
+    for setting, path in evals.items():
+        results = _results(path)
         if results is None:
             continue
         per_scene = next(iter(results["results"].values()))
+        thesis = setting if thesis_settings is None else thesis_settings.get(setting, "-")
         for scene in results["scenes"]:
-            rows.append((setting, scene, per_scene[scene], setting))
+            rows.append((setting, scene, per_scene[scene], thesis))
         chart[setting] = {
             s: (per_scene[s]["coverage_mean"], per_scene[s]["coverage_std"])
             for s in results["scenes"]
@@ -133,17 +135,20 @@ def write_report(
             "ablation",
             f"Ablation: BC per observation set, {ablation_trajectories} trajectories",
             "set",
-            {o: out / "bc" / f"{o}_n{ablation_trajectories:02d}" for o in observation_sets},
+            {
+                o: out / "bc" / f"{o}_n{ablation_trajectories:02d}/eval/results.json"
+                for o in observation_sets
+            },
         ),
         (
             "trajectories",
             "Trajectories: BC (O4) per number of expert trajectories",
             "trajectories",
-            {str(c): out / "bc" / f"O4_n{c:02d}" for c in trajectory_counts},
+            {str(c): out / "bc" / f"O4_n{c:02d}/eval/results.json" for c in trajectory_counts},
         ),
     )
     for stage, title, what, runs in tables:
-        rows, chart = _bc_rows(runs)
+        rows, chart = _single_policy_rows(runs)
         if rows:
             command = f"{reproduce} --stages=data,{stage}"
             parts.append(_table(title, command, what, stage, rows))
@@ -197,6 +202,22 @@ def write_report(
         )
         if (out / "rl" / "learning_curves.png").exists():
             parts.append("Learning curves (SAC vs BC+SAC): `rl/learning_curves.png`.\n\n")
+    rows, chart = _single_policy_rows(
+        {
+            "BC (window pilot, L2)": out / "shielded/eval_bc/results.json",
+            "BC+SAC": out / "shielded/eval_bc_sac/results.json",
+        },
+        {"BC+SAC": "BC + SAC, continuous"},
+    )
+    if rows:
+        title = "Shielded: the project's best recipe, through the 0.1 m footprint shield"
+        parts.append(_table(title, f"{reproduce} --stages=shielded", "policy", "rl", rows))
+        _write_png(
+            report / "shielded_coverage.png",
+            coverage_bar_chart(
+                chart, sorted({r[1] for r in rows}), "Through the shield: coverage (mean +/- std)"
+            ),
+        )
     times = out / "stage_times.json"
     if times.exists():
         parts.append("## Stage wall times (s)\n\n| stage | wall s |\n|---|---|\n")

@@ -10,6 +10,10 @@ outputs exist, so an interrupted run continues where it stopped):
 - ``rl``: SAC from scratch and BC+SAC (from the O4 BC on all trajectories) at equal env steps
   with ``uav-finetune``, evaluated with the frontier expert as baseline (Tables 7.7-7.9), plus
   their learning curves side by side;
+- ``shielded``: the project's best recipe (docs/results/bc_sac_shield), not the thesis's: the
+  window-frontier pilot's trajectories (successful ones, flipped and noised, images dropped),
+  L2 BC on them, then BC+SAC through the 0.1 m footprint shield with those demonstrations mixed
+  into every batch and a BC term; the BC start and BC+SAC evaluated through the same shield;
 - ``report``: markdown tables next to the thesis's figures and bar charts, in ``OUTPUT/report``.
 
 Every step is the real CLI a user would type (printed before it runs). ``stage_times.json``
@@ -21,6 +25,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import time
@@ -30,10 +35,11 @@ from pathlib import Path
 
 import yaml
 
+from uav_lerobot.data.features import DEPTH_KEY, SEMANTIC_KEY
 from uav_lerobot.data.provenance import read_sidecar
 
 BIN = Path(sys.executable).parent
-STAGES = ("data", "ablation", "trajectories", "rl", "report")
+STAGES = ("data", "ablation", "trajectories", "rl", "shielded", "report")
 ROUND_SEP = ","
 
 
@@ -47,7 +53,8 @@ class ReproduceConfig:
     """
 
     output_dir: Path = Path("outputs/reproduce")
-    # Comma-separated stages to run (data, ablation, trajectories, rl, report) or "all".
+    # Comma-separated stages to run (data, ablation, trajectories, rl, shielded, report) or
+    # "all".
     stages: str = "all"
     # full: the thesis's protocol on test_A..C x 60 starts; laptop: the same on 10 starts per
     # scene and 100k RL env steps; quick: tiny settings for a smoke run.
@@ -72,6 +79,24 @@ class ReproduceConfig:
 
 
 @dataclass(frozen=True)
+class ShieldedRecipe:
+    """The sizes of the ``shielded`` stage (docs/results/bc_sac_shield, run 3)."""
+
+    recipe: dict | str  # the window-frontier pilot's recording recipe
+    bc_steps: int  # L2 BC, lr 1e-3, batch ``Preset.bc_batch``
+    rl_steps: int
+    rl_prefill: int
+    critic_warmup_updates: int
+    train_time_limit_s: float  # training and periodic-evaluation episodes
+    eval_freq: int  # periodic evaluation (and checkpoint) every this many env steps
+    eval_starts: int  # starts of the periodic evaluation
+    shield_margin: float = 0.1
+    shield_weight: float = 0.5
+    bc_weight: float = 10.0
+    lr: float = 3e-5
+
+
+@dataclass(frozen=True)
 class Preset:
     """The sizes of one reproduction."""
 
@@ -90,6 +115,7 @@ class Preset:
     time_limit_s: float
     noise_copies: int
     heldout_scene: str  # uav-finetune's periodic evaluation scene
+    shielded: ShieldedRecipe
 
 
 _FULL = Preset(
@@ -108,6 +134,16 @@ _FULL = Preset(
     time_limit_s=1500.0,
     noise_copies=1,
     heldout_scene="gen:101",
+    shielded=ShieldedRecipe(
+        recipe="datasets/thesis_window.yaml",
+        bc_steps=12_000,
+        rl_steps=300_000,
+        rl_prefill=10_000,
+        critic_warmup_updates=2000,
+        train_time_limit_s=600.0,
+        eval_freq=50_000,
+        eval_starts=4,
+    ),
 )
 
 PRESETS: dict[str, Preset] = {
@@ -142,6 +178,27 @@ PRESETS: dict[str, Preset] = {
         time_limit_s=10.0,
         noise_copies=0,
         heldout_scene="tiny",
+        shielded=ShieldedRecipe(
+            recipe={
+                "description": "reproduce.py --preset=quick: two window-pilot flights in tiny",
+                "entries": [
+                    {
+                        "scene": "tiny",
+                        "expert": "window_frontier",
+                        "episodes": 2,
+                        "seed": 0,
+                        "time_limit_s": 60,
+                    },
+                ],
+            },
+            bc_steps=10,
+            rl_steps=400,
+            rl_prefill=200,
+            critic_warmup_updates=2,
+            train_time_limit_s=10.0,
+            eval_freq=400,
+            eval_starts=1,
+        ),
     ),
 }
 
@@ -194,8 +251,16 @@ class Reproduction:
     # ------------------------------------------------------------------ data
     def data(self) -> None:
         """Record the expert recipe and augment it."""
-        p, d = self.preset, self.data_dir
-        recipe = p.recipe
+        self.record_and_augment(self.preset.recipe, self.expert_root, self.augmented_root)
+
+    def record_and_augment(
+        self, recipe: dict | str, root: Path, augmented_root: Path, *augment_flags: str
+    ) -> None:
+        """``uav-record`` a recipe into ``root`` (a dict is written next to it as YAML), then
+        ``uav-augment`` it (flip, plus the preset's action-noise copies) into ``augmented_root``.
+        The repo ids are ``local/<folder name>``; markers and log (``log.txt``) go beside them,
+        so each recording needs its own parent folder."""
+        d = root.parent
         if isinstance(recipe, dict):
             d.mkdir(parents=True, exist_ok=True)
             (d / "recipe.yaml").write_text(yaml.safe_dump(recipe, sort_keys=False))
@@ -206,28 +271,28 @@ class Reproduction:
                 [
                     BIN / "uav-record",
                     f"--recipe={recipe}",
-                    "--repo-id=local/expert",
-                    f"--root={self.expert_root}",
+                    f"--repo-id=local/{root.name}",
+                    f"--root={root}",
                     "--progress=false",
                     "--resume=true",
                 ],
                 d / "log.txt",
             ),
         )
-        noise = (
-            ["--action-noise=0.05", f"--noise-copies={p.noise_copies}"] if p.noise_copies else []
-        )
+        copies = self.preset.noise_copies
+        noise = ["--action-noise=0.05", f"--noise-copies={copies}"] if copies else []
         cached(
             d / ".augmented",
             lambda: run(
                 [
                     BIN / "uav-augment",
-                    "--repo-id=local/expert",
-                    f"--root={self.expert_root}",
-                    "--out-repo-id=local/expert_aug",
-                    f"--out-root={self.augmented_root}",
+                    f"--repo-id=local/{root.name}",
+                    f"--root={root}",
+                    f"--out-repo-id=local/{augmented_root.name}",
+                    f"--out-root={augmented_root}",
                     "--flip=true",
                     *noise,
+                    *augment_flags,
                     "--progress=false",
                     "--resume=true",
                 ],
@@ -262,35 +327,49 @@ class Reproduction:
 
     def train_bc(self, observations: str, trajectories: int) -> Path:
         """``lerobot-train`` uav_bc on a trajectory subset; its ``pretrained_model/``."""
-        p = self.preset
-        out = self.bc_run(observations, trajectories)
         episodes = self.trajectory_subset(trajectories)
-        cached(
-            out / ".trained",
-            lambda: run(
-                [
-                    BIN / "lerobot-train",
-                    "--policy.type=uav_bc",
-                    f"--policy.observations={observations}",
-                    "--dataset.repo_id=local/expert_aug",
-                    f"--dataset.root={self.augmented_root}",
-                    f"--dataset.episodes=[{','.join(map(str, episodes))}]",
-                    "--dataset.use_imagenet_stats=false",
-                    f"--batch_size={p.bc_batch}",
-                    f"--steps={p.bc_steps}",
-                    "--policy.device=cpu",
-                    "--policy.push_to_hub=false",
-                    "--env_eval_freq=0",
-                    "--wandb.enable=false",
-                    f"--num_workers={self.cfg.workers}",
-                    f"--log_freq={max(p.bc_steps // 20, 1)}",
-                    f"--save_freq={p.bc_steps}",
-                    f"--output_dir={out / 'train'}",
-                ],
-                out / "log.txt",
-            ),
+        return self.lerobot_train(
+            self.bc_run(observations, trajectories),
+            [
+                f"--policy.observations={observations}",
+                "--dataset.repo_id=local/expert_aug",
+                f"--dataset.root={self.augmented_root}",
+                f"--dataset.episodes=[{','.join(map(str, episodes))}]",
+            ],
+            self.preset.bc_steps,
+            saves=1,
         )
-        return out / "train/checkpoints/last/pretrained_model"
+
+    def lerobot_train(self, out: Path, flags: Sequence[str], steps: int, saves: int) -> Path:
+        """``lerobot-train --policy.type=uav_bc`` with ``flags`` into ``out/train``, saving
+        ``saves`` checkpoints; resumed from the last one if a run was cut off. Its last
+        ``pretrained_model/``."""
+        p = self.preset
+        last = out / "train/checkpoints/last/pretrained_model"
+        fresh = [
+            "--policy.type=uav_bc",
+            *flags,
+            "--dataset.use_imagenet_stats=false",
+            f"--batch_size={p.bc_batch}",
+            "--policy.device=cpu",
+            "--policy.push_to_hub=false",
+            "--env_eval_freq=0",
+            "--wandb.enable=false",
+            f"--num_workers={self.cfg.workers}",
+            f"--log_freq={max(steps // 20, 1)}",
+            f"--save_freq={max(steps // saves, 1)}",
+            f"--output_dir={out / 'train'}",
+        ]
+        resume = [f"--config_path={last / 'train_config.json'}", "--resume=true"]
+
+        def train() -> None:
+            if not last.exists():  # cut off before its first checkpoint: start again
+                shutil.rmtree(out / "train", ignore_errors=True)
+            args = resume if last.exists() else fresh
+            run([BIN / "lerobot-train", *args, f"--steps={steps}"], out / "log.txt")
+
+        cached(out / ".trained", train)
+        return last
 
     def evaluate(self, out: Path, policy_flags: Sequence[str]) -> Path:
         """``uav-eval`` on the test scenes into ``out``; its ``results.json``."""
@@ -332,26 +411,19 @@ class Reproduction:
             self.bc("O4", count)
 
     # ------------------------------------------------------------------ RL
-    def finetune(self, name: str, start: Sequence[str]) -> Path:
-        """``uav-finetune`` run ``name``; its last ``pretrained_model/``."""
+    def finetune(self, out: Path, flags: Sequence[str]) -> Path:
+        """``uav-finetune`` with ``flags`` into ``out/run`` on the preset's training scenes,
+        resumed if it was cut off; its last ``pretrained_model/``."""
         p = self.preset
-        out = self.out / "rl" / name
         cached(
             out / ".trained",
             lambda: run(
                 [
                     BIN / "uav-finetune",
-                    *start,
+                    *flags,
                     f"--env.scene={p.train_scenes}",
-                    f"--steps={p.rl_steps}",
-                    f"--prefill={p.rl_prefill}",
                     f"--updates_per_step={p.rl_updates_per_step}",
-                    f"--env.time_limit_s={p.time_limit_s}",
                     f"--eval.scene={p.heldout_scene}",
-                    f"--eval.time_limit_s={p.time_limit_s}",
-                    f"--save_freq={max(p.rl_steps // 10, 1)}",
-                    f"--log_freq={max(p.rl_steps // 50, 1)}",
-                    f"--eval.freq={max(p.rl_steps // 10, 1)}",
                     f"--threads={self.cfg.workers}",
                     "--progress=false",
                     f"--output_dir={out / 'run'}",
@@ -364,11 +436,22 @@ class Reproduction:
 
     def rl(self) -> None:
         """SAC from scratch and BC+SAC at equal env steps, the frontier baseline, the curves."""
+        p = self.preset
         bc = self.train_bc("O4", self._all_trajectories())
-        sac = self.finetune("sac", ["--from_scratch=true", "--observations=O4"])
-        bc_sac = self.finetune("bc_sac", [f"--policy.path={bc}"])
+        thesis = [
+            f"--steps={p.rl_steps}",
+            f"--prefill={p.rl_prefill}",
+            f"--env.time_limit_s={p.time_limit_s}",
+            f"--eval.time_limit_s={p.time_limit_s}",
+            f"--save_freq={max(p.rl_steps // 10, 1)}",
+            f"--log_freq={max(p.rl_steps // 50, 1)}",
+            f"--eval.freq={max(p.rl_steps // 10, 1)}",
+        ]
+        rl = self.out / "rl"
+        sac = self.finetune(rl / "sac", ["--from_scratch=true", "--observations=O4", *thesis])
+        bc_sac = self.finetune(rl / "bc_sac", [f"--policy.path={bc}", *thesis])
         self.evaluate(
-            self.out / "rl" / "eval",
+            rl / "eval",
             [
                 "--policy=frontier",
                 f"--policy.path={bc}",
@@ -379,12 +462,86 @@ class Reproduction:
         from uav_lerobot.experiments.report import write_learning_curves
 
         write_learning_curves(
-            {
-                "SAC": self.out / "rl/sac/run/curves.csv",
-                "BC+SAC": self.out / "rl/bc_sac/run/curves.csv",
-            },
-            self.out / "rl" / "learning_curves.png",
+            {"SAC": rl / "sac/run/curves.csv", "BC+SAC": rl / "bc_sac/run/curves.csv"},
+            rl / "learning_curves.png",
         )
+
+    # ------------------------------------------------------------------ shielded
+    def shielded(self) -> None:
+        """The project's best recipe: L2 BC on the window pilot's flights, then BC+SAC through
+        the footprint shield with those flights as demonstrations; both evaluated through it."""
+        r = self.preset.shielded
+        out = self.out / "shielded"
+        data = out / "data"
+        successful = "--successful-only=true"  # the thesis's demonstrations all reach the goal
+        self.record_and_augment(r.recipe, data / "window", data / "window_aug", successful)
+        demos = self.drop_images(data / "window_aug", data / "window_O4")
+        bc = self.lerobot_train(
+            out / "bc",
+            [
+                "--policy.observations=O4",
+                "--policy.loss=l2",
+                "--policy.optimizer_lr=1e-3",
+                f"--dataset.repo_id=local/{demos.name}",
+                f"--dataset.root={demos}",
+            ],
+            r.bc_steps,
+            saves=4,
+        )
+        bc_sac = self.finetune(
+            out / "bc_sac",
+            [
+                f"--policy.path={bc}",
+                f"--offline.repo_id=local/{demos.name}",
+                f"--offline.root={demos}",
+                f"--offline.bc_weight={r.bc_weight}",
+                f"--env.shield_margin={r.shield_margin}",
+                f"--env.shield_weight={r.shield_weight}",
+                f"--env.time_limit_s={r.train_time_limit_s}",
+                f"--eval.time_limit_s={r.train_time_limit_s}",
+                f"--eval.starts={r.eval_starts}",
+                f"--eval.freq={r.eval_freq}",
+                f"--lr={r.lr}",
+                f"--steps={r.rl_steps}",
+                f"--prefill={r.rl_prefill}",
+                f"--critic_warmup_updates={r.critic_warmup_updates}",
+                f"--save_freq={r.eval_freq}",
+                "--save_buffer=false",
+                f"--log_freq={max(r.rl_steps // 30, 1)}",
+            ],
+        )
+        shield = ["--shield=true", f"--shield-margin={r.shield_margin}"]
+        self.evaluate(out / "eval_bc_sac", [f"--policy.path={bc_sac}", *shield])
+        self.evaluate(out / "eval_bc", [f"--policy.path={bc}", *shield])
+        from uav_lerobot.experiments.report import write_learning_curves
+
+        write_learning_curves(
+            {"BC+SAC through the shield": out / "bc_sac/run/curves.csv"},
+            out / "learning_curves.png",
+        )
+
+    def drop_images(self, root: Path, new_root: Path) -> Path:
+        """A copy of a dataset without the two full images (``lerobot-edit-dataset``), which O4
+        does not read: BC and the demo mixing load only what they use. The copy's root."""
+
+        def copy() -> None:
+            shutil.rmtree(new_root, ignore_errors=True)  # a copy cut off half-way
+            names = json.dumps([DEPTH_KEY, SEMANTIC_KEY], separators=(",", ":"))
+            run(
+                [
+                    BIN / "lerobot-edit-dataset",
+                    f"--repo_id=local/{root.name}",
+                    f"--root={root}",
+                    f"--new_repo_id=local/{new_root.name}",
+                    f"--new_root={new_root}",
+                    "--operation.type=remove_feature",
+                    f"--operation.feature_names={names}",
+                ],
+                new_root.parent / "log.txt",
+            )
+
+        cached(new_root.parent / f".{new_root.name}_copied", copy)
+        return new_root
 
     def _all_trajectories(self) -> int:
         return len(read_sidecar(self.expert_root))
