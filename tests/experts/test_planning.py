@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from uav_lerobot.experts.following import (
     FollowerConfig,
@@ -182,6 +184,48 @@ def test_guard_refuses_turning_in_place_within_the_bounding_circle() -> None:
     assert guard.filter(g, roomy, (0.0, 1.0)) == (0.0, 1.0)
     escape = guard.escape(g, tight)
     assert escape is not None and escape[0] > 0.0  # moves on rather than turning
+
+
+def cluttered_guard(seed: int) -> tuple[FootprintGuard, np.ndarray, tuple[float, float, float]]:
+    """A guard on a 40 x 40 grid of random walls and unseen cells, and a pose clear of them."""
+    rng = np.random.default_rng(seed)
+    density = rng.uniform(0.01, 0.2)  # of walls, and as many unseen cells
+    g = rng.choice(
+        np.array([FREE, OCC, UNK], np.uint8), p=[1 - 2 * density, density, density], size=(40, 40)
+    )
+    guard = FootprintGuard(
+        GridSpec((0.0, 0.0), (40, 40), RES), (0.275, 0.275), 0.05, 0.25, 1.0, 1.0
+    )
+    x, y, yaw = rng.uniform(1.5, 2.5), rng.uniform(1.5, 2.5), rng.uniform(-math.pi, math.pi)
+    g[int(y / RES) - 3 : int(y / RES) + 4, int(x / RES) - 3 : int(x / RES) + 4] = FREE
+    return guard, g, (x, y, yaw)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**31), forward=st.floats(0, 1), turn=st.floats(-1, 1))
+def test_guard_filter_takes_the_first_fallback_whose_step_keeps_the_gap(
+    seed: int, forward: float, turn: float
+) -> None:
+    guard, g, pose = cluttered_guard(seed)
+    points = guard.nearby_obstacles(g, pose[0], pose[1])
+    needed = min(guard.margin, guard.clearance(points, *pose)) - 1e-6
+    fallbacks = [(forward, turn), (0.5 * forward, turn), (0.25 * forward, turn), (0.0, turn)]
+    fallbacks += [(0.5 * forward, 0.0), (0.25 * forward, 0.0)]
+    safe = [a for a in fallbacks if guard.step_clearance(points, pose, a) >= needed]
+    assert guard.filter(g, pose, (forward, turn)) == (safe[0] if safe else (0.0, 0.0))
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**31), horizon=st.integers(1, 6))
+def test_guard_escape_with_shorter_is_the_first_horizon_halving_that_has_a_move(
+    seed: int, horizon: int
+) -> None:
+    guard, g, pose = cluttered_guard(seed)
+    expected, h = None, horizon
+    while expected is None and h >= 1:
+        expected = guard.escape(g, pose, h)
+        h //= 2
+    assert guard.escape(g, pose, horizon, shorter=True) == expected
 
 
 def test_guard_treats_unknown_as_obstacle_unless_known_free() -> None:

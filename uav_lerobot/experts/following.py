@@ -222,35 +222,56 @@ class FootprintGuard:
         cv2.circle(mask, centre, round(radius / spec.resolution * (1 << shift)), 1, -1, shift=shift)
 
     def escape(
-        self, states: np.ndarray, pose: tuple[float, float, float], horizon: int = 4
+        self,
+        states: np.ndarray,
+        pose: tuple[float, float, float],
+        horizon: int = 4,
+        shorter: bool = False,
     ) -> tuple[float, float] | None:
         """For when :meth:`filter` holds the drone still (typically no room to turn): the
         slow move that, held for ``horizon`` steps, ends with its centre farthest from the
         obstacles (room to turn) while its conservative gap never drops below zero, so it may
         squeeze past a corner. Turning in place only if no move forward is possible; None if
-        every move touches something."""
+        every move touches something. With ``shorter``, when no move stays clear that long, the
+        best one over half as many steps, and so on down to one step (all from one pass over
+        the obstacles: a shorter horizon's arcs are the first poses of the longer ones)."""
         x, y, yaw = pose
         points = self.nearby_obstacles(states, x, y)
         times = [k * self.dt / 2 for k in range(1, 2 * horizon + 1)]
-        arcs = [
+        arcs = np.array(
             [
-                unicycle_arc(x, y, yaw, f * self.max_forward_speed, t * self.max_yaw_rate, tk)
-                for tk in times
+                [
+                    unicycle_arc(x, y, yaw, f * self.max_forward_speed, t * self.max_yaw_rate, tk)
+                    for tk in times
+                ]
+                for f, t in _ESCAPES
             ]
-            for f, t in _ESCAPES
-        ]
-        gaps = self.clearances(points, [p for arc in arcs for p in arc]).reshape(len(arcs), -1)
+        )
+        gaps = self.clearances(points, arcs.reshape(-1, 3)).reshape(len(_ESCAPES), -1)
+        while horizon >= 1:
+            move = self._best_escape(points, arcs[:, 2 * horizon - 1, :2], gaps[:, : 2 * horizon])
+            if move is not None or not shorter:
+                return move
+            horizon //= 2
+        return None
+
+    @staticmethod
+    def _best_escape(
+        points: np.ndarray, ends: np.ndarray, gaps: np.ndarray
+    ) -> tuple[float, float] | None:
+        """The :meth:`escape` move among :data:`_ESCAPES`, given each one's end point
+        ``(m, 2)`` and its gaps along the way ``(m, n)``."""
+        if points.shape[0] == 0:
+            rooms = np.full(len(ends), math.inf)
+        else:
+            rooms = np.hypot(
+                points[None, :, 0] - ends[:, 0:1], points[None, :, 1] - ends[:, 1:2]
+            ).min(axis=1)
         best, best_score = None, (-math.inf, -math.inf)
-        for (forward, turn), arc, gap in zip(_ESCAPES, arcs, gaps, strict=True):
+        for (forward, turn), room, gap in zip(_ESCAPES, rooms, gaps, strict=True):
             if gap.min() < 0.0:
                 continue
-            ex, ey, _ = arc[-1]
-            room = (
-                math.inf
-                if points.shape[0] == 0
-                else float(np.hypot(points[:, 0] - ex, points[:, 1] - ey).min())
-            )
-            score = (float(forward > 0.0), room if forward > 0.0 else float(gap[-1]))
+            score = (float(forward > 0.0), float(room) if forward > 0.0 else float(gap[-1]))
             if score > best_score:
                 best, best_score = (forward, turn), score
         return best
@@ -259,12 +280,12 @@ class FootprintGuard:
         self, states: np.ndarray, pose: tuple[float, float, float], action: tuple[float, float]
     ) -> tuple[float, float]:
         """``action`` if it is safe, else the first safe fallback: slower, then without the
-        turn, then still (which never gets closer)."""
+        turn, then still (which never gets closer). One pass over the obstacles scores the
+        current pose and every fallback's midpoint and end."""
         x, y, yaw = pose
         points = self.nearby_obstacles(states, x, y)
         if points.shape[0] == 0:
             return action
-        needed = min(self.margin, self.clearance(points, x, y, yaw)) - 1e-6
         forward, turn = action
         candidates = (
             (forward, turn),
@@ -274,7 +295,17 @@ class FootprintGuard:
             (0.5 * forward, 0.0),
             (0.25 * forward, 0.0),
         )
-        for cand in candidates:
-            if self.step_clearance(points, pose, cand) >= needed:
+        poses = [pose]
+        for f, t in candidates:
+            v, w = f * self.max_forward_speed, t * self.max_yaw_rate
+            poses += [
+                unicycle_arc(x, y, yaw, v, w, self.dt / 2),
+                unicycle_arc(x, y, yaw, v, w, self.dt),
+            ]
+        gaps = self.clearances(points, poses)
+        needed = min(self.margin, float(gaps[0])) - 1e-6
+        steps = gaps[1:].reshape(len(candidates), 2).min(axis=1)
+        for cand, gap in zip(candidates, steps, strict=True):
+            if gap >= needed:
                 return cand
         return (0.0, 0.0)

@@ -58,13 +58,10 @@ class FootprintShield:
         guard.mark_free(x, y, s.drone.circumradius + cfg.free_margin)
         wanted = (float(action[0]), float(action[1]))
         safe = guard.filter(s.states, s.pose, wanted)
-        horizon = cfg.escape_horizon
         # vetoed, and left (nearly) still
-        held = safe != wanted and safe[1] == 0.0 and safe[0] < cfg.creep
-        while held and horizon >= 1:
-            move = guard.escape(s.states, s.pose, horizon)
-            held, safe = move is None, safe if move is None else move
-            horizon //= 2
+        if safe != wanted and safe[1] == 0.0 and safe[0] < cfg.creep:
+            move = guard.escape(s.states, s.pose, cfg.escape_horizon, shorter=True)
+            safe = safe if move is None else move
         return np.array(safe, np.float32)
 
     def _guard_for(self, s: Sensors) -> FootprintGuard:
