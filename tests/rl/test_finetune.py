@@ -16,7 +16,7 @@ from uav_lerobot.rl.buffer import ReplayBuffer
 from uav_lerobot.rl.curves import append_row
 from uav_lerobot.rl.evaluate import evaluate
 from uav_lerobot.rl.layout import last_checkpoint
-from uav_lerobot.rl.policy import load_start_policy
+from uav_lerobot.rl.policy import load_start_policy, new_policy
 
 OPEN_ROOM = str(Path(__file__).with_name("open_room.yaml"))
 SMALL_NET = [
@@ -251,3 +251,23 @@ def test_sac_from_scratch_learns_to_cover_the_open_room(tmp_path: Path) -> None:
     assert np.mean(random_coverage) < 0.45
     assert result.coverage >= 0.70, result
     assert result.collision_rate <= 0.25, result
+
+
+def test_the_periodic_evaluation_weights_the_shield_term_as_the_training_envs_do() -> None:
+    torch.manual_seed(0)
+    network = {
+        "feature_dim": 16,
+        "hidden_dims": (16,),
+        "encoder_dims": (4,),
+        "encoder_depths": (1,),
+    }
+    bundle = new_policy("O4", 0.01, True, network)
+    flights = {
+        weight: evaluate(
+            bundle, OPEN_ROOM, starts=2, time_limit_s=15.0, shield_margin=0.1, shield_weight=weight
+        )
+        for weight in (0.0, 0.5, 2.0)
+    }
+    # The weight changes only the reward: the same flights, paid more the more it counts.
+    assert len({(r.coverage, r.time_s) for r in flights.values()}) == 1
+    assert flights[0.0].return_ > flights[0.5].return_ > flights[2.0].return_

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from uav_lerobot.envs.explore_env import ExploreEnv
+from uav_lerobot.envs.rewards import RewardWeights
 from uav_lerobot.rl.policy import PolicyBundle, act
 
 
@@ -41,10 +42,12 @@ def evaluate(
     controller: str = "ideal",
     time_limit_s: float = 1500.0,
     shield_margin: float | None = None,
+    shield_weight: float = RewardWeights.shield,
 ) -> EvaluationResult:
     """Fly the deterministic policy from evaluation starts ``0..starts-1`` of ``scene``, all
     episodes stepped together (one batched forward pass per step), through the footprint
-    shield when ``shield_margin`` is set."""
+    shield when ``shield_margin`` is set (its reward term weighted by ``shield_weight``, as in
+    the training envs)."""
     envs = [
         ExploreEnv(
             scene=scene,
@@ -53,6 +56,7 @@ def evaluate(
             spawn=i,
             time_limit_s=time_limit_s,
             shield_margin=shield_margin,
+            reward_weights=RewardWeights(shield=shield_weight),
         )
         for i in range(starts)
     ]

@@ -330,6 +330,7 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
                     cfg.env.controller,
                     cfg.eval.time_limit_s,
                     cfg.env.shield_margin,
+                    cfg.env.shield_weight,
                 )
                 append_row(evals_csv, result.row(counters["env_steps"]), EVAL_COLUMNS)
                 counters["next_eval"] += cfg.eval.freq
