@@ -102,7 +102,7 @@ def test_quick_reproduction_runs_every_stage_then_skips_them(tmp_path: Path, cap
         assert row in report, row
     shielded = report[report.index("## Shielded") :]
     assert "`python scripts/reproduce.py --preset=quick --stages=shielded`" in shielded
-    for row in ("| BC (window pilot, L2) | tiny |", "| BC+SAC | tiny |"):
+    for row in ("| BC (window pilot, L2) | tiny |", "| SAC | tiny |", "| BC+SAC | tiny |"):
         assert row in shielded, row
     pngs = ("ablation", "trajectories", "rl", "shielded")
     for png in pngs:
@@ -134,6 +134,11 @@ def _check_shielded_recipe(out: Path) -> None:
     assert sac["offline"]["bc_weight"] == 10.0
     curves = (out / "bc_sac/run/curves.csv").read_text().splitlines()
     assert "shield_rate" in curves[0].split(",") and len(curves) > 1
-    for name in ("eval_bc", "eval_bc_sac"):
+    scratch = json.loads(
+        (out / "sac/run/checkpoints/last/pretrained_model/train_config.json").read_text()
+    )
+    assert scratch["from_scratch"] and scratch["env"]["shield_margin"] == 0.1
+    assert scratch["offline"]["repo_id"] is None and scratch["steps"] == sac["steps"]
+    for name in ("eval_bc", "eval_bc_sac", "eval_sac"):
         config = json.loads((out / name / "results.json").read_text())["config"]
         assert (config["shield"], config["shield_margin"]) == (True, 0.1)

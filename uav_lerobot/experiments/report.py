@@ -205,9 +205,10 @@ def write_report(
     rows, chart = _single_policy_rows(
         {
             "BC (window pilot, L2)": out / "shielded/eval_bc/results.json",
+            "SAC": out / "shielded/eval_sac/results.json",
             "BC+SAC": out / "shielded/eval_bc_sac/results.json",
         },
-        {"BC+SAC": "BC + SAC, continuous"},
+        {"SAC": "SAC, continuous", "BC+SAC": "BC + SAC, continuous"},
     )
     if rows:
         title = "Shielded: the project's best recipe, through the 0.1 m footprint shield"

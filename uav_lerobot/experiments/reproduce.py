@@ -13,7 +13,8 @@ outputs exist, so an interrupted run continues where it stopped):
 - ``shielded``: the project's best recipe (docs/results/bc_sac_shield), not the thesis's: the
   window-frontier pilot's trajectories (successful ones, flipped and noised, images dropped),
   L2 BC on them, then BC+SAC through the 0.1 m footprint shield with those demonstrations mixed
-  into every batch and a BC term; the BC start and BC+SAC evaluated through the same shield;
+  into every batch and a BC term, and SAC from scratch in the same shielded envs at equal env
+  steps; the BC start, BC+SAC and SAC evaluated through the same shield;
 - ``report``: markdown tables next to the thesis's figures and bar charts, in ``OUTPUT/report``.
 
 Every step is the real CLI a user would type (printed before it runs). ``stage_times.json``
@@ -469,7 +470,8 @@ class Reproduction:
     # ------------------------------------------------------------------ shielded
     def shielded(self) -> None:
         """The project's best recipe: L2 BC on the window pilot's flights, then BC+SAC through
-        the footprint shield with those flights as demonstrations; both evaluated through it."""
+        the footprint shield with those flights as demonstrations; SAC from scratch through the
+        same shield at equal env steps as the baseline; all three evaluated through it."""
         r = self.preset.shielded
         out = self.out / "shielded"
         data = out / "data"
@@ -488,6 +490,19 @@ class Reproduction:
             r.bc_steps,
             saves=4,
         )
+        shielded_env = [
+            f"--env.shield_margin={r.shield_margin}",
+            f"--env.shield_weight={r.shield_weight}",
+            f"--env.time_limit_s={r.train_time_limit_s}",
+            f"--eval.time_limit_s={r.train_time_limit_s}",
+            f"--eval.starts={r.eval_starts}",
+            f"--eval.freq={r.eval_freq}",
+            f"--steps={r.rl_steps}",
+            f"--prefill={r.rl_prefill}",
+            f"--save_freq={r.eval_freq}",
+            "--save_buffer=false",
+            f"--log_freq={max(r.rl_steps // 30, 1)}",
+        ]
         bc_sac = self.finetune(
             out / "bc_sac",
             [
@@ -495,28 +510,27 @@ class Reproduction:
                 f"--offline.repo_id=local/{demos.name}",
                 f"--offline.root={demos}",
                 f"--offline.bc_weight={r.bc_weight}",
-                f"--env.shield_margin={r.shield_margin}",
-                f"--env.shield_weight={r.shield_weight}",
-                f"--env.time_limit_s={r.train_time_limit_s}",
-                f"--eval.time_limit_s={r.train_time_limit_s}",
-                f"--eval.starts={r.eval_starts}",
-                f"--eval.freq={r.eval_freq}",
                 f"--lr={r.lr}",
-                f"--steps={r.rl_steps}",
-                f"--prefill={r.rl_prefill}",
                 f"--critic_warmup_updates={r.critic_warmup_updates}",
-                f"--save_freq={r.eval_freq}",
-                "--save_buffer=false",
-                f"--log_freq={max(r.rl_steps // 30, 1)}",
+                *shielded_env,
             ],
         )
         shield = ["--shield=true", f"--shield-margin={r.shield_margin}"]
         self.evaluate(out / "eval_bc_sac", [f"--policy.path={bc_sac}", *shield])
         self.evaluate(out / "eval_bc", [f"--policy.path={bc}", *shield])
+        # The thesis's baseline in the same shielded envs, at equal env steps: SAC from scratch
+        # with its own defaults (lr 3e-4, random prefill), no demonstrations.
+        sac = self.finetune(
+            out / "sac", ["--from_scratch=true", "--observations=O4", *shielded_env]
+        )
+        self.evaluate(out / "eval_sac", [f"--policy.path={sac}", *shield])
         from uav_lerobot.experiments.report import write_learning_curves
 
         write_learning_curves(
-            {"BC+SAC through the shield": out / "bc_sac/run/curves.csv"},
+            {
+                "SAC through the shield": out / "sac/run/curves.csv",
+                "BC+SAC through the shield": out / "bc_sac/run/curves.csv",
+            },
             out / "learning_curves.png",
         )
 
