@@ -169,3 +169,39 @@ def test_uav_eval_runs_a_checkpoint_policy(evaltest_checkpoint, tmp_path):
     assert list(results["results"]) == ["uav_evaltest:evaltest"]
     assert results["policies"][0]["observations"] == ["occupancy", "depth_line"]
     assert (out / "visitation" / "uav_evaltest-evaltest__tiny.png").is_file()
+
+
+def test_sampled_actions_are_seeded_per_episode_and_labelled(tmp_path):
+    import torch
+
+    from uav_lerobot.evaluation.cli import main
+    from uav_lerobot.rl.policy import new_policy
+
+    torch.manual_seed(0)
+    network = {
+        "feature_dim": 16,
+        "hidden_dims": (16,),
+        "encoder_dims": (4,),
+        "encoder_depths": (1,),
+    }
+    bundle = new_policy("O4", 0.2, True, network)
+    model = tmp_path / "sac_run" / "pretrained_model"
+    for part in (bundle.policy, bundle.preprocessor, bundle.postprocessor):
+        part.save_pretrained(model)
+    args = [f"--policy.path={model}", "--scenes=tiny", "--starts=2", "--time-limit-s=10"]
+    args += ["--workers=1", "--progress=false"]
+
+    def flights(name: str, *extra: str) -> dict:
+        assert main([*args, *extra, f"--output-dir={tmp_path / name}"]) == 0
+        results = json.loads((tmp_path / name / "results.json").read_text())
+        return {
+            label: [(e["coverage"], e["return"]) for e in results["episodes"]]
+            for label in results["results"]
+        }
+
+    deterministic = flights("mean")
+    sampled = flights("sampled", "--sample-actions=true")
+    assert list(deterministic) == ["uav_sac:sac_run"]
+    assert list(sampled) == ["uav_sac:sac_run+sampled"]
+    assert sampled["uav_sac:sac_run+sampled"] != deterministic["uav_sac:sac_run"]
+    assert flights("again", "--sample-actions=true") == sampled  # the same draws per episode

@@ -173,8 +173,12 @@ def _has_device_step(path: Path) -> bool:
     return any(s.get("registry_name") == "device_processor" for s in steps)
 
 
-def load_checkpoint_pilot(path: str | Path, device: str = "cpu") -> CheckpointPilot:
-    """Load the LeRobot checkpoint folder ``path`` (``pretrained_model/``) as a pilot.
+def load_checkpoint_pilot(
+    path: str | Path, device: str = "cpu", sample_actions: bool = False
+) -> CheckpointPilot:
+    """Load the LeRobot checkpoint folder ``path`` (``pretrained_model/``) as a pilot; with
+    ``sample_actions`` it draws each action from the policy's distribution (torch's generator)
+    instead of taking the deterministic one.
 
     Reads ``config.json``'s ``type`` (``uav_bc`` or ``uav_sac``, else ``ValueError``), imports
     the LeRobot plugins, loads config, weights and processors through ``lerobot.policies``, and
@@ -194,6 +198,8 @@ def load_checkpoint_pilot(path: str | Path, device: str = "cpu") -> CheckpointPi
     except ValueError as e:
         raise CheckpointError(f"cannot load the policy in {path}: {e}; {_PLUGIN_HINT}") from e
     config.device = device
+    if sample_actions:
+        config.sample_actions = True  # both uav_bc and uav_sac have the switch
     policy = policy_cls.from_pretrained(path, config=config)
     policy.to(device)
     policy.eval()

@@ -75,6 +75,9 @@ class EvalConfig:
     # The shield's margin (m): the closest gap it allows between the body and the mapped walls;
     # a value other than the default adds it to the labels ("+shield_m0.1").
     shield_margin: float = ShieldConfig.margin
+    # Draw every checkpoint policy's action from its distribution (seeded per episode) instead
+    # of taking the deterministic one; labels get "+sampled". The baselines are unchanged.
+    sample_actions: bool = False
     # Save every rollout into a LeRobot dataset with this repo id (all feature keys).
     record_repo_id: str | None = None
     # Root folder of that dataset (default: $HF_LEROBOT_HOME/<record_repo_id>, like uav-record).
@@ -170,6 +173,7 @@ def plan_evaluation(cfg: EvalConfig) -> EvalPlan:
         cfg.frontier_mode,
         shield=cfg.shield,
         shield_margin=cfg.shield_margin,
+        sample_actions=cfg.sample_actions,
     )
     scenes = tuple(dict.fromkeys(_split(cfg.scenes)))
     if not scenes:

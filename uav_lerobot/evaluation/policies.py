@@ -43,6 +43,7 @@ class PolicySpec:
     policy_type: str | None = None  # checkpoint config.json "type"
     shield: bool = False  # actions through the footprint shield (uav_lerobot.experts.shield)
     shield_margin: float = ShieldConfig.margin  # the shield's margin (m)
+    sample_actions: bool = False  # a checkpoint's actions drawn from its distribution
 
 
 class RandomPilot(ScriptedPilot):
@@ -70,6 +71,7 @@ def resolve_policies(
     frontier_mode: str = "standard",
     shield: bool = False,
     shield_margin: float = ShieldConfig.margin,
+    sample_actions: bool = False,
 ) -> list[PolicySpec]:
     """Specs for built-in baselines ``names`` then checkpoints ``paths``, with unique labels.
 
@@ -77,7 +79,9 @@ def resolve_policies(
     checkpoints with the set recorded in their config. The frontier expert runs in
     ``frontier_mode`` (labelled ``frontier_<mode>`` unless ``standard``). With ``shield`` every
     policy flies through the footprint shield and its label ends in ``+shield``
-    (``+shield_m<margin>`` when ``shield_margin`` is not the shield's default). Raises
+    (``+shield_m<margin>`` when ``shield_margin`` is not the shield's default). With
+    ``sample_actions`` checkpoints draw their actions from their distribution, labelled
+    ``+sampled`` (the baselines are unchanged). Raises
     ``ValueError`` for unknown baselines or modes, unreadable checkpoints or unsupported policy
     types, and when nothing is given.
     """
@@ -107,13 +111,15 @@ def resolve_policies(
     for raw in paths:
         path = Path(raw)
         policy_type, ckpt_keys = checkpoint_summary(path)
+        label = _checkpoint_label(path, policy_type)
         specs.append(
             PolicySpec(
-                name=_checkpoint_label(path, policy_type),
+                name=f"{label}+sampled" if sample_actions else label,
                 kind="checkpoint",
                 observations=ckpt_keys,
                 path=str(path),
                 policy_type=policy_type,
+                sample_actions=sample_actions,
             )
         )
     if shield:
@@ -162,7 +168,7 @@ def _bare_pilot_factory(spec: PolicySpec, device: str) -> PilotFactory:
     if spec.kind == "checkpoint":
         import torch
 
-        pilot = load_checkpoint_pilot(spec.path, device=device)
+        pilot = load_checkpoint_pilot(spec.path, device=device, sample_actions=spec.sample_actions)
 
         def reseeded(seed: int) -> Pilot:
             torch.manual_seed(seed)
