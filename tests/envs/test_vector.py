@@ -4,13 +4,21 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import threading
+import time
 from multiprocessing.shared_memory import SharedMemory
 
 import numpy as np
 import pytest
 
 from uav_lerobot.envs.explore_env import ExploreEnv
-from uav_lerobot.envs.vector import BatchedVectorEnv, EnvGroup, StepTable, WorkerError, _worker
+from uav_lerobot.envs.vector import (
+    _ASLEEP,
+    BatchedVectorEnv,
+    EnvGroup,
+    StepTable,
+    WorkerError,
+    _worker,
+)
 
 KWARGS = {"scene": "tiny", "observations": "O6", "time_limit_s": 2.0}
 
@@ -233,6 +241,24 @@ def test_a_dead_worker_is_reported_not_waited_for() -> None:
     venv = BatchedVectorEnv(2, KWARGS, num_workers=1)
     try:
         venv.reset(seed=0)
+        venv._procs[0].kill()
+        venv._procs[0].join()
+        with pytest.raises(RuntimeError, match="worker 0 died"):
+            venv.step(np.zeros((2, 2), np.float32))
+    finally:
+        venv.close()
+
+
+def test_a_worker_killed_while_asleep_on_its_pipe_is_reported_too() -> None:
+    # Past spin_s without a step a worker sleeps on its pipe, and the next step wakes it with a
+    # message: sending to a dead one breaks the pipe, which must read as the worker's death.
+    venv = BatchedVectorEnv(2, KWARGS, num_workers=1, spin_s=0.001)
+    try:
+        venv.reset(seed=0)
+        deadline = time.monotonic() + 10.0
+        while not venv._worker_words(0)[_ASLEEP] and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert venv._worker_words(0)[_ASLEEP]
         venv._procs[0].kill()
         venv._procs[0].join()
         with pytest.raises(RuntimeError, match="worker 0 died"):

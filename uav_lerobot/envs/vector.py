@@ -531,6 +531,15 @@ class BatchedVectorEnv(VectorEnv):
             self._extras[i] = extra
             self._stacked_extras = None
 
+    def _send(self, w: int, message: Any) -> None:
+        """Send worker ``w`` a command; ``RuntimeError`` if it died (a worker that went to sleep
+        on its pipe and was killed there leaves a broken pipe, not a missed step)."""
+        try:
+            self._conns[w].send(message)
+        except (BrokenPipeError, ConnectionError) as e:
+            self._procs[w].join(timeout=1.0)
+            raise self._died(w) from e
+
     def _recv(self, w: int) -> Any:
         """Worker ``w``'s next message; ``RuntimeError`` (with the worker's traceback) if it
         failed or died."""
@@ -602,8 +611,8 @@ class BatchedVectorEnv(VectorEnv):
             if len(seed) != self.num_envs:
                 raise ValueError(f"expected {self.num_envs} seeds, got {len(seed)}")
             seeds = list(seed)
-        for conn, group in zip(self._conns, self._worker_groups, strict=True):
-            conn.send(("reset", ([seeds[i] for i in group], options)))
+        for w, group in enumerate(self._worker_groups):
+            self._send(w, ("reset", ([seeds[i] for i in group], options)))
         local, replies = self._gather(
             lambda: self._local.reset([seeds[i] for i in self._local.indices], options)
         )
@@ -618,9 +627,9 @@ class BatchedVectorEnv(VectorEnv):
         self._arrays["action"][:] = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
         self._seq += 1
         self._control[_SEQ] = self._seq
-        for w, conn in enumerate(self._conns):
+        for w in range(len(self._conns)):
             if self._worker_words(w)[_ASLEEP]:
-                conn.send(("wake", None))
+                self._send(w, ("wake", None))
         try:
             replies = [self._local.step()]
         finally:  # even when a local env fails, take the workers' replies off their pipes
@@ -645,8 +654,8 @@ class BatchedVectorEnv(VectorEnv):
     def call(self, name: str, *args: Any) -> tuple[Any, ...]:
         """Call method ``name`` on every sub-env and return the results in env order (the
         value itself for an attribute that is not callable, as gymnasium's ``call``)."""
-        for conn in self._conns:
-            conn.send(("call", (name, args)))
+        for w in range(len(self._conns)):
+            self._send(w, ("call", (name, args)))
         local, replies = self._gather(lambda: self._local.call(name, args))
         return (*local, *(r for reply in replies for r in reply))
 
@@ -654,8 +663,8 @@ class BatchedVectorEnv(VectorEnv):
         """Each sub-env's ``render()`` frame."""
         if self.render_mode != "rgb_array":
             return None
-        for conn in self._conns:
-            conn.send(("render", None))
+        for w in range(len(self._conns)):
+            self._send(w, ("render", None))
         local, replies = self._gather(lambda: [env.render() for env in self._local.envs])
         return (*local, *(f for reply in replies for f in reply))
 
