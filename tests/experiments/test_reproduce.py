@@ -102,7 +102,8 @@ def test_quick_reproduction_runs_every_stage_then_skips_them(tmp_path: Path, cap
         assert row in report, row
     shielded = report[report.index("## Shielded") :]
     assert "`python scripts/reproduce.py --preset=quick --stages=shielded`" in shielded
-    for row in ("| BC (window pilot, L2) | tiny |", "| SAC | tiny |", "| BC+SAC | tiny |"):
+    rows = ("| BC (window pilot, L2) | tiny |", "| SAC | tiny |", "| BC+SAC | tiny |")
+    for row in (*rows, "| BC+SAC, sampled actions | tiny |"):
         assert row in shielded, row
     pngs = ("ablation", "trajectories", "rl", "shielded")
     for png in pngs:
@@ -139,6 +140,7 @@ def _check_shielded_recipe(out: Path) -> None:
     )
     assert scratch["from_scratch"] and scratch["env"]["shield_margin"] == 0.1
     assert scratch["offline"]["repo_id"] is None and scratch["steps"] == sac["steps"]
-    for name in ("eval_bc", "eval_bc_sac", "eval_sac"):
+    for name in ("eval_bc", "eval_bc_sac", "eval_sac", "eval_bc_sac_sampled"):
         config = json.loads((out / name / "results.json").read_text())["config"]
         assert (config["shield"], config["shield_margin"]) == (True, 0.1)
+        assert config["sample_actions"] == name.endswith("sampled")

@@ -207,6 +207,7 @@ def write_report(
             "BC (window pilot, L2)": out / "shielded/eval_bc/results.json",
             "SAC": out / "shielded/eval_sac/results.json",
             "BC+SAC": out / "shielded/eval_bc_sac/results.json",
+            "BC+SAC, sampled actions": out / "shielded/eval_bc_sac_sampled/results.json",
         },
         {"SAC": "SAC, continuous", "BC+SAC": "BC + SAC, continuous"},
     )

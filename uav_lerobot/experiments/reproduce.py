@@ -14,7 +14,8 @@ outputs exist, so an interrupted run continues where it stopped):
   window-frontier pilot's trajectories (successful ones, flipped and noised, images dropped),
   L2 BC on them, then BC+SAC through the 0.1 m footprint shield with those demonstrations mixed
   into every batch and a BC term, and SAC from scratch in the same shielded envs at equal env
-  steps; the BC start, BC+SAC and SAC evaluated through the same shield;
+  steps; the BC start, BC+SAC (also on sampled actions) and SAC evaluated through the same
+  shield;
 - ``report``: markdown tables next to the thesis's figures and bar charts, in ``OUTPUT/report``.
 
 Every step is the real CLI a user would type (printed before it runs). ``stage_times.json``
@@ -518,6 +519,10 @@ class Reproduction:
         shield = ["--shield=true", f"--shield-margin={r.shield_margin}"]
         self.evaluate(out / "eval_bc_sac", [f"--policy.path={bc_sac}", *shield])
         self.evaluate(out / "eval_bc", [f"--policy.path={bc}", *shield])
+        # The same BC+SAC policy on sampled actions: a deterministic memoryless policy that the
+        # shield holds against a wall sees the same state again and repeats itself.
+        sampled = [f"--policy.path={bc_sac}", *shield, "--sample-actions=true"]
+        self.evaluate(out / "eval_bc_sac_sampled", sampled)
         # The thesis's baseline in the same shielded envs, at equal env steps: SAC from scratch
         # with its own defaults (lr 3e-4, random prefill), no demonstrations.
         sac = self.finetune(
