@@ -237,28 +237,18 @@ def test_a_failed_call_raises_and_leaves_the_pipes_in_step() -> None:
         venv.close()
 
 
-def test_a_dead_worker_is_reported_not_waited_for() -> None:
-    venv = BatchedVectorEnv(2, KWARGS, num_workers=1)
-    try:
-        venv.reset(seed=0)
-        venv._procs[0].kill()
-        venv._procs[0].join()
-        with pytest.raises(RuntimeError, match="worker 0 died"):
-            venv.step(np.zeros((2, 2), np.float32))
-    finally:
-        venv.close()
-
-
-def test_a_worker_killed_while_asleep_on_its_pipe_is_reported_too() -> None:
+@pytest.mark.parametrize("asleep", [False, True], ids=["spinning", "asleep"])
+def test_a_dead_worker_is_reported_not_waited_for(asleep: bool) -> None:
     # Past spin_s without a step a worker sleeps on its pipe, and the next step wakes it with a
-    # message: sending to a dead one breaks the pipe, which must read as the worker's death.
-    venv = BatchedVectorEnv(2, KWARGS, num_workers=1, spin_s=0.001)
+    # message: sending to a dead one breaks the pipe, which must read as the worker's death too.
+    venv = BatchedVectorEnv(2, KWARGS, num_workers=1, **({"spin_s": 0.001} if asleep else {}))
     try:
         venv.reset(seed=0)
-        deadline = time.monotonic() + 10.0
-        while not venv._worker_words(0)[_ASLEEP] and time.monotonic() < deadline:
-            time.sleep(0.01)
-        assert venv._worker_words(0)[_ASLEEP]
+        if asleep:
+            deadline = time.monotonic() + 10.0
+            while not venv._worker_words(0)[_ASLEEP] and time.monotonic() < deadline:
+                time.sleep(0.01)
+            assert venv._worker_words(0)[_ASLEEP]
         venv._procs[0].kill()
         venv._procs[0].join()
         with pytest.raises(RuntimeError, match="worker 0 died"):

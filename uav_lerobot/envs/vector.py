@@ -536,8 +536,7 @@ class BatchedVectorEnv(VectorEnv):
         on its pipe and was killed there leaves a broken pipe, not a missed step)."""
         try:
             self._conns[w].send(message)
-        except (BrokenPipeError, ConnectionError) as e:
-            self._procs[w].join(timeout=1.0)
+        except ConnectionError as e:  # BrokenPipeError among them
             raise self._died(w) from e
 
     def _recv(self, w: int) -> Any:
@@ -546,13 +545,14 @@ class BatchedVectorEnv(VectorEnv):
         try:
             message = self._conns[w].recv()
         except (EOFError, ConnectionError) as e:
-            self._procs[w].join(timeout=1.0)
             raise self._died(w) from e
         if isinstance(message, WorkerError):
             raise RuntimeError(f"vector env worker {w} failed:\n{message.traceback}")
         return message
 
     def _died(self, w: int) -> RuntimeError:
+        """The error for worker ``w``'s death, once it is reaped (so its exit code is known)."""
+        self._procs[w].join(timeout=1.0)
         return RuntimeError(f"vector env worker {w} died (exit code {self._procs[w].exitcode})")
 
     def _step_reply(self, w: int) -> Any:
