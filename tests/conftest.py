@@ -38,6 +38,7 @@ signal.signal(signal.SIGINT, signal.default_int_handler)
 # ruff: noqa: E402 - the imports below must follow the environment block
 from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -100,6 +101,12 @@ TINY_FEATURES = {
         "names": ["height", "width", "channels"],
     },
 }
+
+
+@pytest.fixture
+def tiny_sac_network() -> dict[str, Any]:
+    """Network sizes of a ``uav_sac`` policy small enough to build and fly in a test."""
+    return {"feature_dim": 16, "hidden_dims": (16,), "encoder_dims": (4,), "encoder_depths": (1,)}
 
 
 @pytest.fixture

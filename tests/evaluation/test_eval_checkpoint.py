@@ -171,20 +171,14 @@ def test_uav_eval_runs_a_checkpoint_policy(evaltest_checkpoint, tmp_path):
     assert (out / "visitation" / "uav_evaltest-evaltest__tiny.png").is_file()
 
 
-def test_sampled_actions_are_seeded_per_episode_and_labelled(tmp_path):
+def test_sampled_actions_are_seeded_per_episode_and_labelled(tmp_path, tiny_sac_network):
     import torch
 
     from uav_lerobot.evaluation.cli import main
     from uav_lerobot.rl.policy import new_policy
 
     torch.manual_seed(0)
-    network = {
-        "feature_dim": 16,
-        "hidden_dims": (16,),
-        "encoder_dims": (4,),
-        "encoder_depths": (1,),
-    }
-    bundle = new_policy("O4", 0.2, True, network)
+    bundle = new_policy("O4", 0.2, True, tiny_sac_network)
     model = tmp_path / "sac_run" / "pretrained_model"
     for part in (bundle.policy, bundle.preprocessor, bundle.postprocessor):
         part.save_pretrained(model)

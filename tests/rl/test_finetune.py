@@ -253,15 +253,11 @@ def test_sac_from_scratch_learns_to_cover_the_open_room(tmp_path: Path) -> None:
     assert result.collision_rate <= 0.25, result
 
 
-def test_the_periodic_evaluation_weights_the_shield_term_as_the_training_envs_do() -> None:
+def test_the_periodic_evaluation_weights_the_shield_term_as_the_training_envs_do(
+    tiny_sac_network: dict,
+) -> None:
     torch.manual_seed(0)
-    network = {
-        "feature_dim": 16,
-        "hidden_dims": (16,),
-        "encoder_dims": (4,),
-        "encoder_depths": (1,),
-    }
-    bundle = new_policy("O4", 0.01, True, network)
+    bundle = new_policy("O4", 0.01, True, tiny_sac_network)
     flights = {
         weight: evaluate(
             bundle, OPEN_ROOM, starts=2, time_limit_s=15.0, shield_margin=0.1, shield_weight=weight
