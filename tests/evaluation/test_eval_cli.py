@@ -65,6 +65,10 @@ def test_other_bad_flags_are_reported(capsys, tmp_path):
         capsys, "--policy=random", "--shield=true", "--shield-margin=-0.1"
     )
     assert "give --shield=true too" in _error(capsys, "--policy=random", "--shield-margin=0.1")
+    assert "--shield_turn_steps must be >= 0" in _error(
+        capsys, "--policy=random", "--shield=true", "--shield-turn-steps=-1"
+    )
+    assert "give --shield=true too" in _error(capsys, "--policy=random", "--shield-turn-steps=12")
     missing = tmp_path / "nope"
     assert "is not a directory" in _error(capsys, f"--policy.path={missing}")
 
@@ -125,6 +129,21 @@ def test_a_shield_margin_reaches_the_shield_and_the_label(tmp_path):
     assert make_pilot_factory(default)(0).shield.config == ShieldConfig()
 
 
+def test_shield_turn_steps_reach_the_shield_and_the_label(tmp_path):
+    cfg = EvalConfig(
+        policy=PolicyArgs(name="random"),
+        scenes="tiny",
+        starts=1,
+        shield=True,
+        shield_margin=0.1,
+        shield_turn_steps=12,
+        output_dir=str(tmp_path),
+    )
+    (spec,) = plan_evaluation(cfg).policies
+    assert (spec.name, spec.shield_turn_steps) == ("random+shield_m0.1_turn12", 12)
+    assert make_pilot_factory(spec)(0).shield.config == ShieldConfig(margin=0.1, turn_steps=12)
+
+
 def test_help_explains_the_flags():
     out = subprocess.run([*CLI, "--help"], capture_output=True, text=True, timeout=60).stdout
     for flag in (
@@ -138,6 +157,7 @@ def test_help_explains_the_flags():
         "--output_dir",
         "--shield",
         "--shield_margin",
+        "--shield_turn_steps",
         "window_frontier (memoryless), random",
     ):
         assert flag in out

@@ -1,4 +1,4 @@
-"""The footprint shield: a memoryless safety filter around any pilot."""
+"""The footprint shield: a safety filter around any pilot, memoryless unless it turns."""
 
 from __future__ import annotations
 
@@ -9,9 +9,13 @@ import pytest
 
 from uav_lerobot.envs.explore_env import ExploreEnv
 from uav_lerobot.evaluation.policies import RandomPilot
-from uav_lerobot.experts.frontier import sensors
+from uav_lerobot.experts.following import FootprintGuard
+from uav_lerobot.experts.frontier import Sensors, sensors
 from uav_lerobot.experts.shield import FootprintShield, ShieldConfig, ShieldedPilot
 from uav_lerobot.mapping.cells import CellState
+from uav_lerobot.mapping.grid import GridSpec
+from uav_lerobot.sim.controllers import unicycle_arc
+from uav_lerobot.sim.spec import DroneSpec
 
 
 @pytest.fixture(scope="module")
@@ -29,12 +33,15 @@ def _fly(env: ExploreEnv, pilot, seed: int, steps: int) -> tuple[int, dict]:
     return steps, info
 
 
+@pytest.mark.parametrize("turn_steps", [0, 12])
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_a_shielded_random_pilot_never_collides_where_the_bare_one_does(env, seed) -> None:
+def test_a_shielded_random_pilot_never_collides_where_the_bare_one_does(
+    env, seed, turn_steps
+) -> None:
     bare_steps, bare = _fly(env, RandomPilot(seed), seed, 150)
     assert bare["collided"] and bare_steps < 150  # the bare random pilot hits a wall
 
-    pilot = ShieldedPilot(RandomPilot(seed))
+    pilot = ShieldedPilot(RandomPilot(seed), FootprintShield(ShieldConfig(turn_steps=turn_steps)))
     steps, info = _fly(env, pilot, seed, 150)
     assert steps == 150 and not info["collided"]
     assert pilot.kind == "random" and 0 < pilot.interventions <= 150
@@ -61,16 +68,20 @@ def test_the_shield_holds_a_move_into_unseen_space_and_has_no_memory(env) -> Non
     assert np.array_equal(shield.filter(s, go), seen)  # the blind step left nothing behind
 
 
-def test_the_env_option_flies_exactly_what_a_shielded_pilot_flies() -> None:
+@pytest.mark.parametrize("turn_steps", [0, 12])
+def test_the_env_option_flies_exactly_what_a_shielded_pilot_flies(turn_steps: int) -> None:
     """``ExploreEnv(shield_margin=m)`` filters inside ``step`` what ``ShieldedPilot`` filters
     before it: the same random actions give the same flight, step for step."""
     margin = 0.1
     outside = ExploreEnv(scene="tiny", observations="O4")
-    inside = ExploreEnv(scene="tiny", observations="O4", shield_margin=margin)
-    pilot = ShieldedPilot(RandomPilot(5), FootprintShield(ShieldConfig(margin=margin)))
-    wanted_actions = RandomPilot(5)
-    obs, _ = outside.reset(seed=5)
-    inside.reset(seed=5)
+    inside = ExploreEnv(
+        scene="tiny", observations="O4", shield_margin=margin, shield_turn_steps=turn_steps
+    )
+    config = ShieldConfig(margin=margin, turn_steps=turn_steps)
+    pilot = ShieldedPilot(RandomPilot(4), FootprintShield(config))
+    wanted_actions = RandomPilot(4)  # seed 4: the escape turns go on for more than one step
+    obs, _ = outside.reset(seed=4)
+    inside.reset(seed=4)
     pilot.reset(outside)
     wanted_actions.reset(inside)
     interventions = 0
@@ -99,3 +110,71 @@ def test_the_env_option_is_off_by_default_and_refuses_a_negative_margin() -> Non
     assert env.shield is None and "executed_action" not in info and "reward_shield" not in info
     with pytest.raises(ValueError, match="shield_margin must be >= 0"):
         ExploreEnv(scene="tiny", shield_margin=-0.1)
+
+
+def _facing_a_wall(gap: float = 0.12) -> tuple[Sensors, FootprintGuard]:
+    """Sensors of a drone facing a straight wall (+x) with ``gap`` m of conservative clearance,
+    on an otherwise free 4 x 4 m map, and the guard of a 0.1 m shield on it."""
+    spec = GridSpec((0.0, 0.0), (40, 40), 0.1)
+    states = np.full(spec.shape, CellState.FREE, np.uint8)
+    states[:, 30] = CellState.OCCUPIED  # cell centres at x = 3.05
+    drone = DroneSpec()
+    hx, hy, _ = drone.half_size
+    x = 3.05 - hx - 0.1 / np.sqrt(2.0) - gap
+    none = np.zeros(0)
+    s = Sensors(states, spec, (x, 2.0, 0.0), none, none, none, none, drone, 0.25)
+    guard = FootprintGuard(spec, (hx, hy), 0.1, 0.25, 1.0, 1.0)
+    return s, guard
+
+
+def _fly_synthetic(shield: FootprintShield, s: Sensors, wanted, steps: int) -> list[tuple]:
+    """Apply ``steps`` shield-filtered ``wanted`` actions on the static map of ``s``; the poses
+    reached and the executed actions."""
+    flown = []
+    for _ in range(steps):
+        action = shield.filter(s, np.array(wanted, np.float32))
+        x, y, yaw = s.pose
+        pose = unicycle_arc(x, y, yaw, float(action[0]), float(action[1]), s.dt)
+        s = replace(s, pose=pose)
+        flown.append((pose, (float(action[0]), float(action[1]))))
+    return flown
+
+
+def test_a_pilot_turning_into_a_wall_cycles_through_the_memoryless_shield() -> None:
+    """The stall behind most failed BC+SAC episodes (docs/evaluation.md): the pilot asks to
+    turn left in front of a wall, the turn would bring a corner within the margin, the escape
+    turns right instead, and the pilot's next left turn is allowed back: two poses forever."""
+    s, _ = _facing_a_wall()
+    flown = _fly_synthetic(FootprintShield(ShieldConfig(margin=0.1)), s, (0.0, 1.0), 30)
+    yaws = sorted({round(pose[2], 6) for pose, _ in flown})
+    assert yaws == [-0.25, 0.0]
+    assert [a for _, a in flown[:2]] == [(0.0, -1.0), (0.0, 1.0)]
+
+
+def test_turn_steps_keep_the_escape_turning_until_a_straight_move_is_accepted() -> None:
+    s, guard = _facing_a_wall()
+    shield = FootprintShield(ShieldConfig(margin=0.1, turn_steps=12))
+    flown = _fly_synthetic(shield, s, (0.0, 1.0), 12)
+    turning = [a for _, a in flown].index((0.0, 1.0))  # the first step the pilot is obeyed
+    assert 2 <= turning <= 12 and all(a == (0.0, -1.0) for _, a in flown[:turning])
+    faced = flown[turning - 1][0]
+    assert faced[2] < -np.pi / 2  # turned away from the wall: a straight move is accepted
+    assert guard.filter(s.states, faced, (0.5, 0.0)) == (0.5, 0.0)
+    assert guard.filter(s.states, flown[turning - 2][0], (0.5, 0.0)) != (0.5, 0.0)
+    points = guard.nearby_obstacles(s.states, *s.pose[:2])
+    assert min(guard.clearances(points, [p for p, _ in flown])) >= 0.0
+
+
+def test_reset_forgets_a_turn_in_progress() -> None:
+    s, _ = _facing_a_wall()
+    shield = FootprintShield(ShieldConfig(margin=0.1, turn_steps=12))
+    wanted = np.array([0.0, 1.0], np.float32)
+    assert tuple(shield.filter(s, wanted)) == (0.0, -1.0)  # the escape turn starts
+    turned = replace(s, pose=unicycle_arc(*s.pose, 0.0, -1.0, s.dt))
+    assert tuple(shield.filter(turned, wanted)) == (0.0, -1.0)  # goes on, against the pilot
+    shield.reset()
+    assert np.array_equal(
+        shield.filter(turned, wanted), FootprintShield(shield.config).filter(turned, wanted)
+    )
+    with pytest.raises(ValueError, match="turn_steps must be >= 0"):
+        FootprintShield(ShieldConfig(turn_steps=-1))

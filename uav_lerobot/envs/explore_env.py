@@ -77,6 +77,8 @@ class ExploreEnv(gym.Env):
             (:mod:`~uav_lerobot.envs.rewards`). ``None`` (default): off. The same filter as
             ``uav-eval --shield=true``, inside the env, so that training envs
             (``uav-finetune --env.shield_margin``) fly through it too.
+        shield_turn_steps: the shield's ``turn_steps`` (an escape turn in place goes on for
+            up to this many steps until a straight move is accepted; 0, the default: one step).
         render_mode: ``"rgb_array"`` for :meth:`render`.
         seed: seeds the env's random generator (like ``reset(seed=...)`` on the first reset).
     """
@@ -95,6 +97,7 @@ class ExploreEnv(gym.Env):
         time_limit_s: float = 1500.0,
         depth_noise_std: float = 0.0,
         shield_margin: float | None = None,
+        shield_turn_steps: int = 0,
         render_mode: str | None = None,
         seed: int | None = None,
     ) -> None:
@@ -123,7 +126,9 @@ class ExploreEnv(gym.Env):
         self.shield = (
             None
             if shield_margin is None
-            else FootprintShield(ShieldConfig(margin=float(shield_margin)))
+            else FootprintShield(
+                ShieldConfig(margin=float(shield_margin), turn_steps=int(shield_turn_steps))
+            )
         )
         self.render_mode = render_mode
         self.clock = DEFAULT_CLOCK
@@ -272,6 +277,8 @@ class ExploreEnv(gym.Env):
         x, y, yaw = self._resolve_spawn(options.get("spawn", self.spawn))
         rt.world.reset(x, y, yaw)
         rt.grid.reset()
+        if self.shield is not None:
+            self.shield.reset()
         room = rt.room_index(x, y)
         self._episode = EpisodeState(current_room=room, rooms_seen={room} if room >= 0 else set())
         self._trajectory = [(x, y)]

@@ -69,12 +69,16 @@ class EvalConfig:
     device: str = "cpu"
     # Frontier expert mode.
     frontier_mode: str = "standard"
-    # Fly every policy through the footprint shield, a memoryless safety filter on the drone's
-    # own map (uav_lerobot/experts/shield.py); labels get "+shield".
+    # Fly every policy through the footprint shield, a safety filter on the drone's own map
+    # (uav_lerobot/experts/shield.py); labels get "+shield".
     shield: bool = False
     # The shield's margin (m): the closest gap it allows between the body and the mapped walls;
     # a value other than the default adds it to the labels ("+shield_m0.1").
     shield_margin: float = ShieldConfig.margin
+    # When the shield's escape turns the drone in place, keep turning for up to this many steps
+    # until a straight move is accepted (0: one step, the pilot decides again); labels get
+    # "_turn<steps>". Breaks the turn-back cycle in which stalled policies sit still.
+    shield_turn_steps: int = ShieldConfig.turn_steps
     # Draw every checkpoint policy's action from its distribution (seeded per episode) instead
     # of taking the deterministic one; labels get "+sampled". The baselines are unchanged.
     sample_actions: bool = False
@@ -164,6 +168,10 @@ def plan_evaluation(cfg: EvalConfig) -> EvalPlan:
         raise ValueError(f"--shield_margin must be >= 0, got {cfg.shield_margin}")
     if cfg.shield_margin != ShieldConfig.margin and not cfg.shield:
         raise ValueError("--shield_margin applies to the shield: give --shield=true too")
+    if cfg.shield_turn_steps < 0:
+        raise ValueError(f"--shield_turn_steps must be >= 0, got {cfg.shield_turn_steps}")
+    if cfg.shield_turn_steps and not cfg.shield:
+        raise ValueError("--shield_turn_steps applies to the shield: give --shield=true too")
     names = _split(cfg.policy.name)
     paths = _split(cfg.policy.path)
     policies = resolve_policies(
@@ -174,6 +182,7 @@ def plan_evaluation(cfg: EvalConfig) -> EvalPlan:
         shield=cfg.shield,
         shield_margin=cfg.shield_margin,
         sample_actions=cfg.sample_actions,
+        shield_turn_steps=cfg.shield_turn_steps,
     )
     scenes = tuple(dict.fromkeys(_split(cfg.scenes)))
     if not scenes:

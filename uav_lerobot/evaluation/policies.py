@@ -43,6 +43,7 @@ class PolicySpec:
     policy_type: str | None = None  # checkpoint config.json "type"
     shield: bool = False  # actions through the footprint shield (uav_lerobot.experts.shield)
     shield_margin: float = ShieldConfig.margin  # the shield's margin (m)
+    shield_turn_steps: int = ShieldConfig.turn_steps  # the shield's escape turns (steps)
     sample_actions: bool = False  # a checkpoint's actions drawn from its distribution
 
 
@@ -72,6 +73,7 @@ def resolve_policies(
     shield: bool = False,
     shield_margin: float = ShieldConfig.margin,
     sample_actions: bool = False,
+    shield_turn_steps: int = ShieldConfig.turn_steps,
 ) -> list[PolicySpec]:
     """Specs for built-in baselines ``names`` then checkpoints ``paths``, with unique labels.
 
@@ -79,7 +81,8 @@ def resolve_policies(
     checkpoints with the set recorded in their config. The frontier expert runs in
     ``frontier_mode`` (labelled ``frontier_<mode>`` unless ``standard``). With ``shield`` every
     policy flies through the footprint shield and its label ends in ``+shield``
-    (``+shield_m<margin>`` when ``shield_margin`` is not the shield's default). With
+    (``+shield_m<margin>`` when ``shield_margin`` is not the shield's default, then
+    ``_turn<steps>`` when ``shield_turn_steps`` is set). With
     ``sample_actions`` checkpoints draw their actions from their distribution, labelled
     ``+sampled`` (the baselines are unchanged). Raises
     ``ValueError`` for unknown baselines or modes, unreadable checkpoints or unsupported policy
@@ -125,8 +128,16 @@ def resolve_policies(
     if shield:
         default = shield_margin == ShieldConfig.margin
         suffix = "+shield" if default else f"+shield_m{shield_margin:g}"
+        if shield_turn_steps:
+            suffix += f"_turn{shield_turn_steps}"
         specs = [
-            replace(spec, name=f"{spec.name}{suffix}", shield=True, shield_margin=shield_margin)
+            replace(
+                spec,
+                name=f"{spec.name}{suffix}",
+                shield=True,
+                shield_margin=shield_margin,
+                shield_turn_steps=shield_turn_steps,
+            )
             for spec in specs
         ]
     seen: dict[str, int] = {}
@@ -149,7 +160,7 @@ def make_pilot_factory(spec: PolicySpec, device: str = "cpu") -> PilotFactory:
     factory = _bare_pilot_factory(spec, device)
     if not spec.shield:
         return factory
-    config = ShieldConfig(margin=spec.shield_margin)
+    config = ShieldConfig(margin=spec.shield_margin, turn_steps=spec.shield_turn_steps)
     return lambda seed: ShieldedPilot(factory(seed), FootprintShield(config))
 
 

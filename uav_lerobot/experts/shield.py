@@ -1,4 +1,4 @@
-"""A memoryless safety filter for any pilot: its action through the footprint guard.
+"""A safety filter for any pilot: its action through the footprint guard.
 
 :class:`FootprintShield` is the frontier expert's :class:`~uav_lerobot.experts.following.
 FootprintGuard` run afresh on every step, on the drone's own occupancy grid (built from its
@@ -7,6 +7,12 @@ except within the drone's bounding circle plus ``free_margin``, so the shield ke
 between steps. An action whose next step would bring the body closer than ``margin`` to a mapped
 wall is slowed, stripped of its turn or held; when that leaves the drone (nearly) still, the
 guard's escape move is taken instead.
+
+With ``ShieldConfig.turn_steps`` the shield keeps one piece of state: an escape that turns in
+place goes on, overriding the pilot, until a straight move forward is accepted (at most that many
+steps). Without it a policy that wants to turn into a corner and an escape that turns it the
+other way undo each other on every step, and the drone sits there for the rest of the episode.
+Call :meth:`FootprintShield.reset` when an episode starts.
 
 The window-frontier pilot applies it to its own actions; :class:`ShieldedPilot` applies it to
 any other pilot's, e.g. a trained policy in ``uav-eval --shield=true`` (docs/evaluation.md);
@@ -37,6 +43,11 @@ class ShieldConfig:
     escape_horizon: int = 4  # steps an escape move is scored over when the guard holds still
     free_margin: float = 0.2  # unseen space within the bounding circle + this counts as free
     creep: float = 0.05  # a filtered action slower than this, without a turn, counts as held
+    # When the escape is a turn in place, keep turning that way for up to this many steps,
+    # until a straight move forward is accepted, instead of handing back to the pilot after one
+    # step (0: memoryless). Breaks the two-step cycle in which a policy turns back into the
+    # corner the escape just turned it out of (docs/evaluation.md).
+    turn_steps: int = 0
 
 
 class FootprintShield:
@@ -44,25 +55,52 @@ class FootprintShield:
 
     def __init__(self, config: ShieldConfig | None = None) -> None:
         self.config = config or ShieldConfig()
+        if self.config.turn_steps < 0:
+            raise ValueError(f"turn_steps must be >= 0, got {self.config.turn_steps}")
         self._guard: FootprintGuard | None = None
+        self._turn = 0.0  # yaw rate of the escape turn in progress
+        self._turns_left = 0  # steps it may still go on (only with turn_steps)
+
+    def reset(self) -> None:
+        """Forget an escape turn in progress; call it when an episode starts."""
+        self._turns_left = 0
 
     def filter(self, s: Sensors, action: np.ndarray) -> np.ndarray:
         """``action`` ``(forward, yaw rate)`` if its next step keeps the body ``margin`` from
         the mapped walls, else the guard's slower or straighter fallback; when the guard leaves
         the drone (nearly) still, its escape move, scored over ``escape_horizon`` steps, or
-        half as many, down to one, when no move stays clear that long."""
+        half as many, down to one, when no move stays clear that long. With ``turn_steps``, an
+        escape that turns in place goes on for up to that many steps, whatever the pilot asks,
+        until a straight move forward is accepted or the turn would touch something."""
         cfg = self.config
         guard = self._guard_for(s)
         x, y, _ = s.pose
         guard.known_free[:] = False
         guard.mark_free(x, y, s.drone.circumradius + cfg.free_margin)
+        if self._turns_left > 0 and self._keeps_turning(guard, s):
+            self._turns_left -= 1
+            return np.array((0.0, self._turn), np.float32)
+        self._turns_left = 0
         wanted = (float(action[0]), float(action[1]))
         safe = guard.filter(s.states, s.pose, wanted)
         # vetoed, and left (nearly) still
         if safe != wanted and safe[1] == 0.0 and safe[0] < cfg.creep:
             move = guard.escape(s.states, s.pose, cfg.escape_horizon, shorter=True)
             safe = safe if move is None else move
+            if move is not None and move[0] == 0.0 and cfg.turn_steps > 0:
+                self._turn, self._turns_left = move[1], cfg.turn_steps - 1
         return np.array(safe, np.float32)
+
+    def _keeps_turning(self, guard: FootprintGuard, s: Sensors) -> bool:
+        """Whether the escape turn in progress goes on: a straight move forward is still vetoed
+        and one more step of the turn stays clear of the map."""
+        straight = (0.5, 0.0)
+        if guard.filter(s.states, s.pose, straight) == straight:
+            return False
+        points = guard.nearby_obstacles(s.states, s.pose[0], s.pose[1])
+        return (
+            points.shape[0] == 0 or guard.step_clearance(points, s.pose, (0.0, self._turn)) >= 0.0
+        )
 
     def _guard_for(self, s: Sensors) -> FootprintGuard:
         """The guard for this grid (rebuilt when the grid changes; it keeps no state that
@@ -97,8 +135,9 @@ class ShieldedPilot:
         return self.pilot.wait_for_start()
 
     def reset(self, env: ExploreEnv) -> None:
-        """Reset the wrapped pilot and the intervention count."""
+        """Reset the wrapped pilot, the shield and the intervention count."""
         self.interventions = 0
+        self.shield.reset()
         self.pilot.reset(env)
 
     def act(self, env: ExploreEnv, obs: dict[str, np.ndarray]) -> np.ndarray:

@@ -51,6 +51,9 @@ class EnvSection:
     # Reward weight of the shield term: minus this times how far (L1) the shield moved the
     # policy's action (envs/rewards.py; only with --env.shield_margin).
     shield_weight: float = RewardWeights.shield
+    # The shield's turn_steps: an escape that turns in place goes on for up to this many steps
+    # until a straight move is accepted (0: one step; only with --env.shield_margin).
+    shield_turn_steps: int = 0
     # Parallel envs of the batched vector env.
     num_envs: int = 8
     # Worker processes besides this one (1 uses both cores of a 2-core machine).
@@ -180,6 +183,10 @@ class FinetuneConfig:
             )
         if self.env.shield_margin is not None and self.env.shield_margin < 0:
             raise ValueError(f"--env.shield_margin must be >= 0, got {self.env.shield_margin}")
+        if self.env.shield_turn_steps < 0:
+            raise ValueError(
+                f"--env.shield_turn_steps must be >= 0, got {self.env.shield_turn_steps}"
+            )
         if self.env.shield_weight < 0:
             raise ValueError(f"--env.shield_weight must be >= 0, got {self.env.shield_weight}")
         if not 0.0 < self.offline.ratio < 1.0:

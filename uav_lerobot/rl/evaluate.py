@@ -43,11 +43,12 @@ def evaluate(
     time_limit_s: float = 1500.0,
     shield_margin: float | None = None,
     shield_weight: float = RewardWeights.shield,
+    shield_turn_steps: int = 0,
 ) -> EvaluationResult:
     """Fly the deterministic policy from evaluation starts ``0..starts-1`` of ``scene``, all
     episodes stepped together (one batched forward pass per step), through the footprint
     shield when ``shield_margin`` is set (its reward term weighted by ``shield_weight``, as in
-    the training envs)."""
+    the training envs, and its ``turn_steps``)."""
     envs = [
         ExploreEnv(
             scene=scene,
@@ -56,6 +57,7 @@ def evaluate(
             spawn=i,
             time_limit_s=time_limit_s,
             shield_margin=shield_margin,
+            shield_turn_steps=shield_turn_steps,
             reward_weights=RewardWeights(shield=shield_weight),
         )
         for i in range(starts)

@@ -111,6 +111,7 @@ def _env_kwargs(cfg: FinetuneConfig, observations: str) -> dict[str, Any]:
         "spawn": "train",
         "time_limit_s": cfg.env.time_limit_s,
         "shield_margin": cfg.env.shield_margin,
+        "shield_turn_steps": cfg.env.shield_turn_steps,
         "reward_weights": {"shield": cfg.env.shield_weight},
     }
 
@@ -331,6 +332,7 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
                     cfg.eval.time_limit_s,
                     cfg.env.shield_margin,
                     cfg.env.shield_weight,
+                    cfg.env.shield_turn_steps,
                 )
                 append_row(evals_csv, result.row(counters["env_steps"]), EVAL_COLUMNS)
                 counters["next_eval"] += cfg.eval.freq
