@@ -10,6 +10,7 @@ from uav_lerobot.evaluation.metrics import (
     mean_stat,
     rate_stat,
     report_times,
+    stalled_time,
     summarize,
     wilson_interval,
 )
@@ -82,6 +83,15 @@ def test_auc_handles_a_limit_between_steps_and_curves_past_it():
     assert auc == pytest.approx(15.0)  # steps past the limit do not count
     at, auc = coverage_curve_stats([50.0], 0.25, 1500.0, [60.0])
     assert at == {60.0: 50.0} and auc == pytest.approx(50.0)
+
+
+def test_stalled_time_counts_the_steps_after_the_last_gain():
+    assert stalled_time([0.0, 10.0, 20.0], 0.25) == 0.0  # ended on a gain
+    assert stalled_time([0.0, 10.0, 20.0, 20.0, 20.0], 0.25) == 0.5
+    assert stalled_time([5.0, 5.0, 5.0], 1.0) == 2.0  # never gained after the first scan
+    assert stalled_time([5.0], 1.0) == 0.0
+    with pytest.raises(ValueError, match="empty"):
+        stalled_time([], 1.0)
 
 
 def test_coverage_at_policy_rate_steps_uses_exact_step_counts():

@@ -97,7 +97,9 @@ def test_cli_run_writes_every_output(tmp_path):
         rows[0]
     )
     with (out / "episodes.csv").open() as f:
-        assert len(list(csv.DictReader(f))) == len(episodes)
+        episode_rows = list(csv.DictReader(f))
+    assert len(episode_rows) == len(episodes)
+    assert all(0.0 <= float(r["stalled_s"]) <= float(r["time_s"]) for r in episode_rows)
     md = (out / "results.md").read_text()
     assert all(f"| {p} | tiny | " in md for p in policies)
     for png in ["coverage_by_scene.png", *(f"visitation/{p}__tiny.png" for p in policies)]:
@@ -149,6 +151,7 @@ def test_the_shield_keeps_the_random_policy_from_colliding(tmp_path):
     assert all(r.policy == "random+shield" and r.time_s == 20.0 for r in shielded)
     assert all(r.shield_interventions is None for r in bare)
     assert all(0 < r.shield_interventions <= r.steps for r in shielded)
+    assert all(0.0 <= r.stalled_s <= r.time_s for r in bare + shielded)
     assert [r.seed for r in bare] == [r.seed for r in shielded]
 
 

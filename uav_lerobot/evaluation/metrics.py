@@ -47,6 +47,7 @@ class EpisodeRecord:
     coverage_at: dict[float, float] = field(default_factory=dict)  # time s -> coverage %
     auc: float = 0.0  # time-averaged coverage over [0, time limit], %
     shield_interventions: int | None = None  # steps the shield changed (None: not shielded)
+    stalled_s: float = 0.0  # seconds at the end since the coverage last grew (stuck: ~ time_s)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (``return`` for the return, coverage-at keys as strings)."""
@@ -144,6 +145,18 @@ def rate_stat(flags: Sequence[bool]) -> RateStat:
     k = int(sum(bool(f) for f in flags))
     lo, hi = wilson_interval(k, n)
     return RateStat(100.0 * k / n, (100.0 * lo, 100.0 * hi))
+
+
+def stalled_time(coverages: Sequence[float], dt: float) -> float:
+    """Seconds between the last step that raised the coverage and the episode's end
+    (``coverages`` as in :func:`coverage_curve_stats`): 0 for an episode that ended on a gain,
+    such as a success; close to the whole episode for a drone that sits still."""
+    c = np.asarray(coverages, dtype=np.float64)
+    if c.size == 0:
+        raise ValueError("the coverage curve is empty")
+    gains = np.flatnonzero(np.diff(c) > 0.0)
+    last = int(gains[-1]) + 1 if gains.size else 0
+    return float((c.size - 1 - last) * dt)
 
 
 def coverage_curve_stats(

@@ -21,7 +21,7 @@ from uav_lerobot.data.features import frame_from_step
 from uav_lerobot.data.provenance import provenance_task
 from uav_lerobot.data.recorder import DEFAULT_TASK
 from uav_lerobot.envs.explore_env import ExploreEnv
-from uav_lerobot.evaluation.metrics import EpisodeRecord, coverage_curve_stats
+from uav_lerobot.evaluation.metrics import EpisodeRecord, coverage_curve_stats, stalled_time
 from uav_lerobot.evaluation.policies import PilotFactory, PolicySpec, make_pilot_factory
 from uav_lerobot.evaluation.visitation import PackedMask, observed_mask, swept_mask
 from uav_lerobot.experts.shield import ShieldedPilot
@@ -153,6 +153,7 @@ def run_episode(
         coverage_at=at,
         auc=auc,
         shield_interventions=pilot.interventions if isinstance(pilot, ShieldedPilot) else None,
+        stalled_s=stalled_time(coverages, env.clock.policy_dt),
     )
     return record, list(env.trajectory), recording
 
