@@ -208,6 +208,8 @@ def write_report(
             "SAC": out / "shielded/eval_sac/results.json",
             "BC+SAC": out / "shielded/eval_bc_sac/results.json",
             "BC+SAC, sampled actions": out / "shielded/eval_bc_sac_sampled/results.json",
+            "BC, turning shield": out / "shielded/eval_bc_turn/results.json",
+            "BC+SAC, turning shield": out / "shielded/eval_bc_sac_turn/results.json",
         },
         {"SAC": "SAC, continuous", "BC+SAC": "BC + SAC, continuous"},
     )

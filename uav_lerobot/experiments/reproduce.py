@@ -15,7 +15,7 @@ outputs exist, so an interrupted run continues where it stopped):
   L2 BC on them, then BC+SAC through the 0.1 m footprint shield with those demonstrations mixed
   into every batch and a BC term, and SAC from scratch in the same shielded envs at equal env
   steps; the BC start, BC+SAC (also on sampled actions) and SAC evaluated through the same
-  shield;
+  shield, and the BC start and BC+SAC again through it with ``--shield-turn-steps``;
 - ``report``: markdown tables next to the thesis's figures and bar charts, in ``OUTPUT/report``.
 
 Every step is the real CLI a user would type (printed before it runs). ``stage_times.json``
@@ -96,6 +96,7 @@ class ShieldedRecipe:
     shield_weight: float = 0.5
     bc_weight: float = 10.0
     lr: float = 3e-5
+    turn_steps: int = 12  # the second set of evaluations: escape turns go on (--shield-turn-steps)
 
 
 @dataclass(frozen=True)
@@ -523,6 +524,11 @@ class Reproduction:
         # shield holds against a wall sees the same state again and repeats itself.
         sampled = [f"--policy.path={bc_sac}", *shield, "--sample-actions=true"]
         self.evaluate(out / "eval_bc_sac_sampled", sampled)
+        # The same two policies through the shield whose escape turns go on until a straight move
+        # is accepted: memoryless, a policy that turns back into the corner sits there for good.
+        turning = [*shield, f"--shield-turn-steps={r.turn_steps}"]
+        self.evaluate(out / "eval_bc_sac_turn", [f"--policy.path={bc_sac}", *turning])
+        self.evaluate(out / "eval_bc_turn", [f"--policy.path={bc}", *turning])
         # The thesis's baseline in the same shielded envs, at equal env steps: SAC from scratch
         # with its own defaults (lr 3e-4, random prefill), no demonstrations.
         sac = self.finetune(
