@@ -142,6 +142,9 @@ def test_resume_continues_from_the_saved_state(tmp_path: Path) -> None:
         )
         return counters, restored
 
+    # A run cut off after its last checkpoint had logged a row the resumed run logs again.
+    with (out / "curves.csv").open("a") as f:
+        f.write("500" + "," * (len(_rows(out / "curves.csv")[0]) - 1) + "\n")
     ft.ckpt.load_training_state = spy
     try:
         assert cli.main(["--resume=true", f"--output_dir={out}", "--steps=600"]) == 0
@@ -156,7 +159,8 @@ def test_resume_continues_from_the_saved_state(tmp_path: Path) -> None:
     for index, state in captured["adam"]["state"].items():
         assert torch.equal(state["exp_avg"], saved_adam[index]["exp_avg"])
     assert captured["buffer_size"] == saved_buffer.size > 0
-    # ...and the run went on from there: steps and updates continue, curves are appended.
+    # ...and the run went on from there: steps and updates continue, curves are appended
+    # after the checkpoint's rows (the cut-off run's row at 500 is gone).
     rows = _rows(out / "curves.csv")
     assert [int(r["env_steps"]) for r in rows] == [200, 400, 600]
     assert int(rows[-1]["updates"]) == 101

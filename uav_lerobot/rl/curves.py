@@ -72,6 +72,23 @@ def append_row(path: Path, row: Mapping[str, Any], columns: Sequence[str] = COLU
         writer.writerow({k: ("" if row.get(k) is None else row[k]) for k in columns})
 
 
+def drop_rows_after(path: Path, env_steps: int) -> int:
+    """Remove the rows of the CSV at ``path`` logged after ``env_steps`` (those of a run cut
+    off past the checkpoint it resumes from, which the resumed run logs again); how many."""
+    if not path.exists():
+        return 0
+    with path.open(newline="") as f:
+        reader = csv.DictReader(f)
+        columns, rows = reader.fieldnames or [], list(reader)
+    kept = [r for r in rows if int(float(r["env_steps"])) <= env_steps]
+    if len(kept) < len(rows):
+        with path.open("w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=columns)
+            writer.writeheader()
+            writer.writerows(kept)
+    return len(rows) - len(kept)
+
+
 def read_rows(path: Path) -> list[dict[str, float]]:
     """The CSV's rows as floats (empty cells: NaN)."""
     with path.open(newline="") as f:

@@ -30,7 +30,7 @@ from uav_lerobot.envs.vector import BatchedVectorEnv
 from uav_lerobot.rl import checkpoint as ckpt
 from uav_lerobot.rl.buffer import ReplayBuffer
 from uav_lerobot.rl.config import FinetuneConfig
-from uav_lerobot.rl.curves import EVAL_COLUMNS, append_row, write_figure
+from uav_lerobot.rl.curves import EVAL_COLUMNS, append_row, drop_rows_after, write_figure
 from uav_lerobot.rl.evaluate import evaluate
 from uav_lerobot.rl.layout import PRETRAINED, last_checkpoint
 from uav_lerobot.rl.offline import load_demonstrations
@@ -211,11 +211,13 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
     if resume_from is not None:
         counters, restored = ckpt.load_training_state(resume_from, updater, rng, buffer)
         buffer.forget_pending()
+        dropped = sum(drop_rows_after(f, counters["env_steps"]) for f in (curves_csv, evals_csv))
         log.info(
-            "resumed from %s at %d env steps (buffer %s)",
+            "resumed from %s at %d env steps (buffer %s; %d later CSV rows dropped)",
             resume_from,
             counters["env_steps"],
             "restored" if restored else "empty: refilled",
+            dropped,
         )
     obs, _ = envs.reset(seed=cfg.seed + counters["env_steps"])
     buffer.start(obs)
