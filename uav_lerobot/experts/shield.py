@@ -3,10 +3,10 @@
 :class:`FootprintShield` is the frontier expert's :class:`~uav_lerobot.experts.following.
 FootprintGuard` run afresh on every step, on the drone's own occupancy grid (built from its
 depth observations, never the floor plan) and its pose. Unseen space counts as an obstacle
-except within the drone's bounding circle plus ``free_margin``, so the shield keeps no memory
-between steps. An action whose next step would bring the body closer than ``margin`` to a mapped
-wall is slowed, stripped of its turn or held; when that leaves the drone (nearly) still, the
-guard's escape move is taken instead.
+except within the drone's bounding circle plus ``free_margin``, so by default the shield keeps
+no memory between steps. An action whose next step would bring the body closer than ``margin``
+to a mapped wall is slowed, stripped of its turn or held; when that leaves the drone (nearly)
+still, the guard's escape move is taken instead.
 
 With ``ShieldConfig.turn_steps`` the shield keeps one piece of state: an escape that turns in
 place goes on, overriding the pilot, until a straight move forward is accepted (at most that many
