@@ -69,6 +69,10 @@ def test_other_bad_flags_are_reported(capsys, tmp_path):
         capsys, "--policy=random", "--shield=true", "--shield-turn-steps=-1"
     )
     assert "give --shield=true too" in _error(capsys, "--policy=random", "--shield-turn-steps=12")
+    assert "--shield_held_turn must be in [0, 1)" in _error(
+        capsys, "--policy=random", "--shield=true", "--shield-held-turn=1"
+    )
+    assert "give --shield=true too" in _error(capsys, "--policy=random", "--shield-held-turn=0.1")
     missing = tmp_path / "nope"
     assert "is not a directory" in _error(capsys, f"--policy.path={missing}")
 
@@ -142,6 +146,10 @@ def test_shield_turn_steps_reach_the_shield_and_the_label(tmp_path):
     (spec,) = plan_evaluation(cfg).policies
     assert (spec.name, spec.shield_turn_steps) == ("random+shield_m0.1_turn12", 12)
     assert make_pilot_factory(spec)(0).shield.config == ShieldConfig(margin=0.1, turn_steps=12)
+    held = plan_evaluation(replace(cfg, shield_held_turn=0.15)).policies[0]
+    assert held.name == "random+shield_m0.1_turn12_held0.15"
+    expected = ShieldConfig(margin=0.1, turn_steps=12, held_turn=0.15)
+    assert make_pilot_factory(held)(0).shield.config == expected
 
 
 def test_help_explains_the_flags():
@@ -158,6 +166,7 @@ def test_help_explains_the_flags():
         "--shield",
         "--shield_margin",
         "--shield_turn_steps",
+        "--shield_held_turn",
         "window_frontier (memoryless), random",
     ):
         assert flag in out

@@ -128,11 +128,12 @@ def _facing_a_wall(gap: float = 0.12) -> tuple[Sensors, FootprintGuard]:
 
 
 def _fly_synthetic(shield: FootprintShield, s: Sensors, wanted, steps: int) -> list[tuple]:
-    """Apply ``steps`` shield-filtered ``wanted`` actions on the static map of ``s``; the poses
-    reached and the executed actions."""
+    """Apply ``steps`` shield-filtered actions on the static map of ``s``: ``wanted``, or in
+    turn each action of a list of them; the poses reached and the executed actions."""
+    cycle = wanted if isinstance(wanted, list) else [wanted]
     flown = []
-    for _ in range(steps):
-        action = shield.filter(s, np.array(wanted, np.float32))
+    for k in range(steps):
+        action = shield.filter(s, np.array(cycle[k % len(cycle)], np.float32))
         x, y, yaw = s.pose
         pose = unicycle_arc(x, y, yaw, float(action[0]), float(action[1]), s.dt)
         s = replace(s, pose=pose)
@@ -178,3 +179,19 @@ def test_reset_forgets_a_turn_in_progress() -> None:
     )
     with pytest.raises(ValueError, match="turn_steps must be >= 0"):
         FootprintShield(ShieldConfig(turn_steps=-1))
+
+
+def test_held_turn_gives_a_pilot_pushing_into_a_wall_the_escape() -> None:
+    """A pilot that asks for full speed into the wall with a small turn of alternating sign
+    (the stall of three failed episodes): the guard strips the forward part and keeps the
+    turn, which the memoryless shield does not count as held, so the drone rocks on the spot
+    facing the wall; with ``held_turn`` the escape is tried instead."""
+    s, _ = _facing_a_wall()
+    push = [(0.9, -0.02), (0.9, 0.02)]
+    flown = _fly_synthetic(FootprintShield(ShieldConfig(margin=0.1)), s, push, 20)
+    assert all(a[0] == 0.0 and abs(a[1]) == pytest.approx(0.02) for _, a in flown)
+    assert all(pose[:2] == s.pose[:2] and abs(pose[2]) < 0.01 for pose, _ in flown)
+    freed = FootprintShield(ShieldConfig(margin=0.1, held_turn=0.15))
+    assert tuple(freed.filter(s, np.array(push[0], np.float32))) == (0.0, -1.0)
+    with pytest.raises(ValueError, match="held_turn must be in"):
+        FootprintShield(ShieldConfig(held_turn=1.0))

@@ -223,6 +223,8 @@ def test_bad_invocations_are_refused_with_a_reason(tmp_path: Path, capsys) -> No
     assert "--env.shield_margin must be >= 0" in capsys.readouterr().err
     assert cli.main(["--from-scratch=true", "--env.shield_turn_steps=-1"]) == 2
     assert "--env.shield_turn_steps must be >= 0" in capsys.readouterr().err
+    assert cli.main(["--from-scratch=true", "--env.shield_held_turn=1"]) == 2
+    assert "--env.shield_held_turn must be in [0, 1)" in capsys.readouterr().err
 
 
 @pytest.mark.slow

@@ -79,6 +79,8 @@ class ExploreEnv(gym.Env):
             (``uav-finetune --env.shield_margin``) fly through it too.
         shield_turn_steps: the shield's ``turn_steps`` (an escape turn in place goes on for
             up to this many steps until a straight move is accepted; 0, the default: one step).
+        shield_held_turn: the shield's ``held_turn`` (a vetoed action left turning no faster
+            than this counts as held, so the escape is tried; 0, the default: no turn at all).
         render_mode: ``"rgb_array"`` for :meth:`render`.
         seed: seeds the env's random generator (like ``reset(seed=...)`` on the first reset).
     """
@@ -98,6 +100,7 @@ class ExploreEnv(gym.Env):
         depth_noise_std: float = 0.0,
         shield_margin: float | None = None,
         shield_turn_steps: int = 0,
+        shield_held_turn: float = 0.0,
         render_mode: str | None = None,
         seed: int | None = None,
     ) -> None:
@@ -127,7 +130,11 @@ class ExploreEnv(gym.Env):
             None
             if shield_margin is None
             else FootprintShield(
-                ShieldConfig(margin=float(shield_margin), turn_steps=int(shield_turn_steps))
+                ShieldConfig(
+                    margin=float(shield_margin),
+                    turn_steps=int(shield_turn_steps),
+                    held_turn=float(shield_held_turn),
+                )
             )
         )
         self.render_mode = render_mode

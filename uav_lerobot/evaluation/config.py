@@ -79,6 +79,10 @@ class EvalConfig:
     # until a straight move is accepted (0: one step, the pilot decides again); labels get
     # "_turn<steps>". Breaks the turn-back cycle in which stalled policies sit still.
     shield_turn_steps: int = ShieldConfig.turn_steps
+    # A vetoed action that the shield leaves nearly still and turning no faster than this (a
+    # yaw-rate fraction) counts as held, so the escape is tried (0: no turn at all); labels
+    # get "_held<turn>". Frees a policy that pushes into a wall with a small turn.
+    shield_held_turn: float = ShieldConfig.held_turn
     # Draw every checkpoint policy's action from its distribution (seeded per episode) instead
     # of taking the deterministic one; labels get "+sampled". The baselines are unchanged.
     sample_actions: bool = False
@@ -172,6 +176,10 @@ def plan_evaluation(cfg: EvalConfig) -> EvalPlan:
         raise ValueError(f"--shield_turn_steps must be >= 0, got {cfg.shield_turn_steps}")
     if cfg.shield_turn_steps and not cfg.shield:
         raise ValueError("--shield_turn_steps applies to the shield: give --shield=true too")
+    if not 0.0 <= cfg.shield_held_turn < 1.0:
+        raise ValueError(f"--shield_held_turn must be in [0, 1), got {cfg.shield_held_turn}")
+    if cfg.shield_held_turn and not cfg.shield:
+        raise ValueError("--shield_held_turn applies to the shield: give --shield=true too")
     names = _split(cfg.policy.name)
     paths = _split(cfg.policy.path)
     policies = resolve_policies(
@@ -183,6 +191,7 @@ def plan_evaluation(cfg: EvalConfig) -> EvalPlan:
         shield_margin=cfg.shield_margin,
         sample_actions=cfg.sample_actions,
         shield_turn_steps=cfg.shield_turn_steps,
+        shield_held_turn=cfg.shield_held_turn,
     )
     scenes = tuple(dict.fromkeys(_split(cfg.scenes)))
     if not scenes:

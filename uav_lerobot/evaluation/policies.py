@@ -44,6 +44,7 @@ class PolicySpec:
     shield: bool = False  # actions through the footprint shield (uav_lerobot.experts.shield)
     shield_margin: float = ShieldConfig.margin  # the shield's margin (m)
     shield_turn_steps: int = ShieldConfig.turn_steps  # the shield's escape turns (steps)
+    shield_held_turn: float = ShieldConfig.held_turn  # turns this slow count as held
     sample_actions: bool = False  # a checkpoint's actions drawn from its distribution
 
 
@@ -74,6 +75,7 @@ def resolve_policies(
     shield_margin: float = ShieldConfig.margin,
     sample_actions: bool = False,
     shield_turn_steps: int = ShieldConfig.turn_steps,
+    shield_held_turn: float = ShieldConfig.held_turn,
 ) -> list[PolicySpec]:
     """Specs for built-in baselines ``names`` then checkpoints ``paths``, with unique labels.
 
@@ -82,7 +84,8 @@ def resolve_policies(
     ``frontier_mode`` (labelled ``frontier_<mode>`` unless ``standard``). With ``shield`` every
     policy flies through the footprint shield and its label ends in ``+shield``
     (``+shield_m<margin>`` when ``shield_margin`` is not the shield's default, then
-    ``_turn<steps>`` when ``shield_turn_steps`` is set). With
+    ``_turn<steps>`` when ``shield_turn_steps`` is set and ``_held<turn>`` when
+    ``shield_held_turn`` is). With
     ``sample_actions`` checkpoints draw their actions from their distribution, labelled
     ``+sampled`` (the baselines are unchanged). Raises
     ``ValueError`` for unknown baselines or modes, unreadable checkpoints or unsupported policy
@@ -130,6 +133,8 @@ def resolve_policies(
         suffix = "+shield" if default else f"+shield_m{shield_margin:g}"
         if shield_turn_steps:
             suffix += f"_turn{shield_turn_steps}"
+        if shield_held_turn:
+            suffix += f"_held{shield_held_turn:g}"
         specs = [
             replace(
                 spec,
@@ -137,6 +142,7 @@ def resolve_policies(
                 shield=True,
                 shield_margin=shield_margin,
                 shield_turn_steps=shield_turn_steps,
+                shield_held_turn=shield_held_turn,
             )
             for spec in specs
         ]
@@ -160,7 +166,11 @@ def make_pilot_factory(spec: PolicySpec, device: str = "cpu") -> PilotFactory:
     factory = _bare_pilot_factory(spec, device)
     if not spec.shield:
         return factory
-    config = ShieldConfig(margin=spec.shield_margin, turn_steps=spec.shield_turn_steps)
+    config = ShieldConfig(
+        margin=spec.shield_margin,
+        turn_steps=spec.shield_turn_steps,
+        held_turn=spec.shield_held_turn,
+    )
     return lambda seed: ShieldedPilot(factory(seed), FootprintShield(config))
 
 

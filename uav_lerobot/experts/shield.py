@@ -43,6 +43,9 @@ class ShieldConfig:
     escape_horizon: int = 4  # steps an escape move is scored over when the guard holds still
     free_margin: float = 0.2  # unseen space within the bounding circle + this counts as free
     creep: float = 0.05  # a filtered action slower than this, without a turn, counts as held
+    # ... and with a turn no faster than this (a yaw-rate fraction; 0: only no turn at all).
+    # A policy that pushes into a wall with a small turn is otherwise never given the escape.
+    held_turn: float = 0.0
     # When the escape is a turn in place, keep turning that way for up to this many steps,
     # until a straight move forward is accepted, instead of handing back to the pilot after one
     # step (0: memoryless). Breaks the two-step cycle in which a policy turns back into the
@@ -57,6 +60,8 @@ class FootprintShield:
         self.config = config or ShieldConfig()
         if self.config.turn_steps < 0:
             raise ValueError(f"turn_steps must be >= 0, got {self.config.turn_steps}")
+        if not 0.0 <= self.config.held_turn < 1.0:
+            raise ValueError(f"held_turn must be in [0, 1), got {self.config.held_turn}")
         self._guard: FootprintGuard | None = None
         self._turn = 0.0  # yaw rate of the escape turn in progress
         self._turns_left = 0  # steps it may still go on (only with turn_steps)
@@ -68,10 +73,11 @@ class FootprintShield:
     def filter(self, s: Sensors, action: np.ndarray) -> np.ndarray:
         """``action`` ``(forward, yaw rate)`` if its next step keeps the body ``margin`` from
         the mapped walls, else the guard's slower or straighter fallback; when the guard leaves
-        the drone (nearly) still, its escape move, scored over ``escape_horizon`` steps, or
-        half as many, down to one, when no move stays clear that long. With ``turn_steps``, an
-        escape that turns in place goes on for up to that many steps, whatever the pilot asks,
-        until a straight move forward is accepted or the turn would touch something."""
+        the drone (nearly) still, turning no faster than ``held_turn``, its escape move, scored
+        over ``escape_horizon`` steps, or half as many, down to one, when no move stays clear
+        that long. With ``turn_steps``, an escape that turns in place goes on for up to that
+        many steps, whatever the pilot asks, until a straight move forward is accepted or the
+        turn would touch something."""
         cfg = self.config
         guard = self._guard_for(s)
         x, y, _ = s.pose
@@ -84,7 +90,7 @@ class FootprintShield:
         wanted = (float(action[0]), float(action[1]))
         safe = guard.filter(s.states, s.pose, wanted)
         # vetoed, and left (nearly) still
-        if safe != wanted and safe[1] == 0.0 and safe[0] < cfg.creep:
+        if safe != wanted and abs(safe[1]) <= cfg.held_turn and safe[0] < cfg.creep:
             move = guard.escape(s.states, s.pose, cfg.escape_horizon, shorter=True)
             safe = safe if move is None else move
             if move is not None and move[0] == 0.0 and cfg.turn_steps > 0:

@@ -54,6 +54,9 @@ class EnvSection:
     # The shield's turn_steps: an escape that turns in place goes on for up to this many steps
     # until a straight move is accepted (0: one step; only with --env.shield_margin).
     shield_turn_steps: int = 0
+    # The shield's held_turn: a vetoed action left turning no faster than this counts as held,
+    # so the escape is tried (0: no turn at all; only with --env.shield_margin).
+    shield_held_turn: float = 0.0
     # Parallel envs of the batched vector env.
     num_envs: int = 8
     # Worker processes besides this one (1 uses both cores of a 2-core machine).
@@ -183,6 +186,10 @@ class FinetuneConfig:
             )
         if self.env.shield_margin is not None and self.env.shield_margin < 0:
             raise ValueError(f"--env.shield_margin must be >= 0, got {self.env.shield_margin}")
+        if not 0.0 <= self.env.shield_held_turn < 1.0:
+            raise ValueError(
+                f"--env.shield_held_turn must be in [0, 1), got {self.env.shield_held_turn}"
+            )
         if self.env.shield_turn_steps < 0:
             raise ValueError(
                 f"--env.shield_turn_steps must be >= 0, got {self.env.shield_turn_steps}"

@@ -44,11 +44,12 @@ def evaluate(
     shield_margin: float | None = None,
     shield_weight: float = RewardWeights.shield,
     shield_turn_steps: int = 0,
+    shield_held_turn: float = 0.0,
 ) -> EvaluationResult:
     """Fly the deterministic policy from evaluation starts ``0..starts-1`` of ``scene``, all
     episodes stepped together (one batched forward pass per step), through the footprint
     shield when ``shield_margin`` is set (its reward term weighted by ``shield_weight``, as in
-    the training envs, and its ``turn_steps``)."""
+    the training envs, and its ``turn_steps`` and ``held_turn``)."""
     envs = [
         ExploreEnv(
             scene=scene,
@@ -58,6 +59,7 @@ def evaluate(
             time_limit_s=time_limit_s,
             shield_margin=shield_margin,
             shield_turn_steps=shield_turn_steps,
+            shield_held_turn=shield_held_turn,
             reward_weights=RewardWeights(shield=shield_weight),
         )
         for i in range(starts)

@@ -112,6 +112,7 @@ def _env_kwargs(cfg: FinetuneConfig, observations: str) -> dict[str, Any]:
         "time_limit_s": cfg.env.time_limit_s,
         "shield_margin": cfg.env.shield_margin,
         "shield_turn_steps": cfg.env.shield_turn_steps,
+        "shield_held_turn": cfg.env.shield_held_turn,
         "reward_weights": {"shield": cfg.env.shield_weight},
     }
 
@@ -335,6 +336,7 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
                     cfg.env.shield_margin,
                     cfg.env.shield_weight,
                     cfg.env.shield_turn_steps,
+                    cfg.env.shield_held_turn,
                 )
                 append_row(evals_csv, result.row(counters["env_steps"]), EVAL_COLUMNS)
                 counters["next_eval"] += cfg.eval.freq
