@@ -116,7 +116,7 @@ def test_shield_wraps_every_policy_and_marks_its_label(tmp_path):
     assert all(p.shield for p in plan.policies)
 
 
-def test_a_shield_margin_reaches_the_shield_and_the_label(tmp_path):
+def test_the_shield_options_reach_the_shield_and_the_label(tmp_path):
     cfg = EvalConfig(
         policy=PolicyArgs(name="random"),
         scenes="tiny",
@@ -131,22 +131,11 @@ def test_a_shield_margin_reaches_the_shield_and_the_label(tmp_path):
     default = plan_evaluation(replace(cfg, shield_margin=ShieldConfig.margin)).policies[0]
     assert default.name == "random+shield"
     assert make_pilot_factory(default)(0).shield.config == ShieldConfig()
-
-
-def test_shield_turn_steps_reach_the_shield_and_the_label(tmp_path):
-    cfg = EvalConfig(
-        policy=PolicyArgs(name="random"),
-        scenes="tiny",
-        starts=1,
-        shield=True,
-        shield_margin=0.1,
-        shield_turn_steps=12,
-        output_dir=str(tmp_path),
-    )
-    (spec,) = plan_evaluation(cfg).policies
-    assert (spec.name, spec.shield_turn_steps) == ("random+shield_m0.1_turn12", 12)
-    assert make_pilot_factory(spec)(0).shield.config == ShieldConfig(margin=0.1, turn_steps=12)
-    held = plan_evaluation(replace(cfg, shield_held_turn=0.15)).policies[0]
+    turning = plan_evaluation(replace(cfg, shield_turn_steps=12)).policies[0]
+    assert (turning.name, turning.shield_turn_steps) == ("random+shield_m0.1_turn12", 12)
+    expected = ShieldConfig(margin=0.1, turn_steps=12)
+    assert make_pilot_factory(turning)(0).shield.config == expected
+    held = plan_evaluation(replace(cfg, shield_turn_steps=12, shield_held_turn=0.15)).policies[0]
     assert held.name == "random+shield_m0.1_turn12_held0.15"
     expected = ShieldConfig(margin=0.1, turn_steps=12, held_turn=0.15)
     assert make_pilot_factory(held)(0).shield.config == expected
