@@ -225,6 +225,10 @@ def test_bad_invocations_are_refused_with_a_reason(tmp_path: Path, capsys) -> No
     assert "--env.shield_turn_steps must be >= 0" in capsys.readouterr().err
     assert cli.main(["--from-scratch=true", "--env.shield_held_turn=1"]) == 2
     assert "--env.shield_held_turn must be in [0, 1)" in capsys.readouterr().err
+    assert cli.main(["--from-scratch=true", "--env.shield_turn_steps=12"]) == 2
+    assert "give --env.shield_margin too" in capsys.readouterr().err
+    assert cli.main(["--from-scratch=true", "--env.shield_held_turn=0.15"]) == 2
+    assert "give --env.shield_margin too" in capsys.readouterr().err
 
 
 @pytest.mark.slow

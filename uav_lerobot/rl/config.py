@@ -196,6 +196,13 @@ class FinetuneConfig:
             )
         if self.env.shield_weight < 0:
             raise ValueError(f"--env.shield_weight must be >= 0, got {self.env.shield_weight}")
+        if self.env.shield_margin is None and (
+            self.env.shield_turn_steps or self.env.shield_held_turn
+        ):
+            raise ValueError(
+                "--env.shield_turn_steps and --env.shield_held_turn apply to the shield: "
+                "give --env.shield_margin too"
+            )
         if not 0.0 < self.offline.ratio < 1.0:
             raise ValueError(f"--offline.ratio must be in (0, 1), got {self.offline.ratio}")
         if self.offline.bc_weight < 0:
