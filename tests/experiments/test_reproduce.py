@@ -104,6 +104,7 @@ def test_quick_reproduction_runs_every_stage_then_skips_them(tmp_path: Path, cap
     assert "`python scripts/reproduce.py --preset=quick --stages=shielded`" in shielded
     rows = ("| BC (window pilot, L2) | tiny |", "| SAC | tiny |", "| BC+SAC | tiny |")
     turning = ("| BC, turning shield | tiny |", "| BC+SAC, turning shield | tiny |")
+    turning += tuple(f"| {p}, turning + held-turn shield | tiny |" for p in ("BC", "BC+SAC"))
     for row in (*rows, "| BC+SAC, sampled actions | tiny |", *turning):
         assert row in shielded, row
     pngs = ("ablation", "trajectories", "rl", "shielded")
@@ -142,8 +143,10 @@ def _check_shielded_recipe(out: Path) -> None:
     assert scratch["from_scratch"] and scratch["env"]["shield_margin"] == 0.1
     assert scratch["offline"]["repo_id"] is None and scratch["steps"] == sac["steps"]
     evals = ("eval_bc", "eval_bc_sac", "eval_sac", "eval_bc_sac_sampled")
-    for name in (*evals, "eval_bc_turn", "eval_bc_sac_turn"):
+    turning = ("eval_bc_turn", "eval_bc_sac_turn", "eval_bc_turn_held", "eval_bc_sac_turn_held")
+    for name in (*evals, *turning):
         config = json.loads((out / name / "results.json").read_text())["config"]
         assert (config["shield"], config["shield_margin"]) == (True, 0.1)
         assert config["sample_actions"] == name.endswith("sampled")
-        assert config["shield_turn_steps"] == (12 if name.endswith("turn") else 0)
+        assert config["shield_turn_steps"] == (12 if name in turning else 0)
+        assert config["shield_held_turn"] == (0.15 if name.endswith("held") else 0.0)

@@ -210,6 +210,9 @@ def write_report(
             "BC+SAC, sampled actions": out / "shielded/eval_bc_sac_sampled/results.json",
             "BC, turning shield": out / "shielded/eval_bc_turn/results.json",
             "BC+SAC, turning shield": out / "shielded/eval_bc_sac_turn/results.json",
+            "BC, turning + held-turn shield": out / "shielded/eval_bc_turn_held/results.json",
+            "BC+SAC, turning + held-turn shield": out
+            / "shielded/eval_bc_sac_turn_held/results.json",
         },
         {"SAC": "SAC, continuous", "BC+SAC": "BC + SAC, continuous"},
     )

@@ -97,6 +97,7 @@ class ShieldedRecipe:
     bc_weight: float = 10.0
     lr: float = 3e-5
     turn_steps: int = 12  # the second set of evaluations: escape turns go on (--shield-turn-steps)
+    held_turn: float = 0.15  # the third set: slow kept turns count as held (--shield-held-turn)
 
 
 @dataclass(frozen=True)
@@ -529,6 +530,11 @@ class Reproduction:
         turning = [*shield, f"--shield-turn-steps={r.turn_steps}"]
         self.evaluate(out / "eval_bc_sac_turn", [f"--policy.path={bc_sac}", *turning])
         self.evaluate(out / "eval_bc_turn", [f"--policy.path={bc}", *turning])
+        # And through the shield that also tries its escape when the guard leaves only a slow
+        # turn: a policy pushing into a wall with a small turn of alternating sign rocks there.
+        held = [*turning, f"--shield-held-turn={r.held_turn}"]
+        self.evaluate(out / "eval_bc_sac_turn_held", [f"--policy.path={bc_sac}", *held])
+        self.evaluate(out / "eval_bc_turn_held", [f"--policy.path={bc}", *held])
         # The thesis's baseline in the same shielded envs, at equal env steps: SAC from scratch
         # with its own defaults (lr 3e-4, random prefill), no demonstrations.
         sac = self.finetune(
