@@ -125,20 +125,23 @@ def test_the_shield_options_reach_the_shield_and_the_label(tmp_path):
         shield_margin=0.1,
         output_dir=str(tmp_path),
     )
-    (spec,) = plan_evaluation(cfg).policies
-    assert (spec.name, spec.shield_margin) == ("random+shield_m0.1", 0.1)
-    assert make_pilot_factory(spec)(0).shield.config.margin == 0.1
-    default = plan_evaluation(replace(cfg, shield_margin=ShieldConfig.margin)).policies[0]
-    assert default.name == "random+shield"
-    assert make_pilot_factory(default)(0).shield.config == ShieldConfig()
-    turning = plan_evaluation(replace(cfg, shield_turn_steps=12)).policies[0]
-    assert (turning.name, turning.shield_turn_steps) == ("random+shield_m0.1_turn12", 12)
-    expected = ShieldConfig(margin=0.1, turn_steps=12)
-    assert make_pilot_factory(turning)(0).shield.config == expected
-    held = plan_evaluation(replace(cfg, shield_turn_steps=12, shield_held_turn=0.15)).policies[0]
-    assert held.name == "random+shield_m0.1_turn12_held0.15"
-    expected = ShieldConfig(margin=0.1, turn_steps=12, held_turn=0.15)
-    assert make_pilot_factory(held)(0).shield.config == expected
+    cases = [
+        ({}, "random+shield_m0.1", ShieldConfig(margin=0.1)),
+        ({"shield_margin": ShieldConfig.margin}, "random+shield", ShieldConfig()),
+        ({"shield_turn_steps": 12}, "random+shield_m0.1_turn12", ShieldConfig(0.1, turn_steps=12)),
+        (
+            {"shield_turn_steps": 12, "shield_held_turn": 0.15},
+            "random+shield_m0.1_turn12_held0.15",
+            ShieldConfig(margin=0.1, turn_steps=12, held_turn=0.15),
+        ),
+    ]
+    for options, label, shield in cases:
+        (spec,) = plan_evaluation(replace(cfg, **options)).policies
+        assert (spec.name, spec.shield) == (label, shield)
+        assert make_pilot_factory(spec)(0).shield.config == shield
+    (bare,) = plan_evaluation(replace(cfg, shield=False, shield_margin=0.01)).policies
+    assert (bare.name, bare.shield) == ("random", None)
+    assert not hasattr(make_pilot_factory(bare)(0), "shield")
 
 
 def test_help_explains_the_flags():

@@ -273,7 +273,12 @@ def test_the_periodic_evaluation_weights_the_shield_term_as_the_training_envs_do
     bundle = new_policy("O4", 0.01, True, tiny_sac_network)
     flights = {
         weight: evaluate(
-            bundle, OPEN_ROOM, starts=2, time_limit_s=15.0, shield_margin=0.1, shield_weight=weight
+            bundle,
+            OPEN_ROOM,
+            starts=2,
+            time_limit_s=15.0,
+            shield_margin=0.1,
+            reward_weights={"shield": weight},
         )
         for weight in (0.0, 0.5, 2.0)
     }

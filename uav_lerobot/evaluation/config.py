@@ -187,11 +187,14 @@ def plan_evaluation(cfg: EvalConfig) -> EvalPlan:
         paths,
         cfg.observations,
         cfg.frontier_mode,
-        shield=cfg.shield,
-        shield_margin=cfg.shield_margin,
+        shield=ShieldConfig(
+            margin=cfg.shield_margin,
+            turn_steps=cfg.shield_turn_steps,
+            held_turn=cfg.shield_held_turn,
+        )
+        if cfg.shield
+        else None,
         sample_actions=cfg.sample_actions,
-        shield_turn_steps=cfg.shield_turn_steps,
-        shield_held_turn=cfg.shield_held_turn,
     )
     scenes = tuple(dict.fromkeys(_split(cfg.scenes)))
     if not scenes:

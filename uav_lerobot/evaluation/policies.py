@@ -41,10 +41,7 @@ class PolicySpec:
     mode: str | None = None  # frontier expert mode
     path: str | None = None  # checkpoint directory
     policy_type: str | None = None  # checkpoint config.json "type"
-    shield: bool = False  # actions through the footprint shield (uav_lerobot.experts.shield)
-    shield_margin: float = ShieldConfig.margin  # the shield's margin (m)
-    shield_turn_steps: int = ShieldConfig.turn_steps  # the shield's escape turns (steps)
-    shield_held_turn: float = ShieldConfig.held_turn  # turns this slow count as held
+    shield: ShieldConfig | None = None  # actions through this footprint shield (experts.shield)
     sample_actions: bool = False  # a checkpoint's actions drawn from its distribution
 
 
@@ -61,6 +58,19 @@ class RandomPilot(ScriptedPilot):
         return self._rng.uniform((0.0, -1.0), (1.0, 1.0)).astype(np.float32)
 
 
+def shield_label(shield: ShieldConfig) -> str:
+    """The label suffix of a policy flown through ``shield``: ``+shield``, or
+    ``+shield_m<margin>`` when the margin is not the default, then ``_turn<steps>`` when
+    ``turn_steps`` is set and ``_held<turn>`` when ``held_turn`` is."""
+    default = shield.margin == ShieldConfig.margin
+    suffix = "+shield" if default else f"+shield_m{shield.margin:g}"
+    if shield.turn_steps:
+        suffix += f"_turn{shield.turn_steps}"
+    if shield.held_turn:
+        suffix += f"_held{shield.held_turn:g}"
+    return suffix
+
+
 def _checkpoint_label(path: Path, policy_type: str) -> str:
     folder = path.parent if path.name == "pretrained_model" else path
     return f"{policy_type}:{folder.name}"
@@ -71,21 +81,15 @@ def resolve_policies(
     paths: Sequence[str],
     observations: str | None = None,
     frontier_mode: str = "standard",
-    shield: bool = False,
-    shield_margin: float = ShieldConfig.margin,
+    shield: ShieldConfig | None = None,
     sample_actions: bool = False,
-    shield_turn_steps: int = ShieldConfig.turn_steps,
-    shield_held_turn: float = ShieldConfig.held_turn,
 ) -> list[PolicySpec]:
     """Specs for built-in baselines ``names`` then checkpoints ``paths``, with unique labels.
 
     Baselines fly with ``observations`` (default O4; the frontier expert ignores them);
     checkpoints with the set recorded in their config. The frontier expert runs in
     ``frontier_mode`` (labelled ``frontier_<mode>`` unless ``standard``). With ``shield`` every
-    policy flies through the footprint shield and its label ends in ``+shield``
-    (``+shield_m<margin>`` when ``shield_margin`` is not the shield's default, then
-    ``_turn<steps>`` when ``shield_turn_steps`` is set and ``_held<turn>`` when
-    ``shield_held_turn`` is). With
+    policy flies through that footprint shield, its label ending in :func:`shield_label`. With
     ``sample_actions`` checkpoints draw their actions from their distribution, labelled
     ``+sampled`` (the baselines are unchanged). Raises
     ``ValueError`` for unknown baselines or modes, unreadable checkpoints or unsupported policy
@@ -128,24 +132,9 @@ def resolve_policies(
                 sample_actions=sample_actions,
             )
         )
-    if shield:
-        default = shield_margin == ShieldConfig.margin
-        suffix = "+shield" if default else f"+shield_m{shield_margin:g}"
-        if shield_turn_steps:
-            suffix += f"_turn{shield_turn_steps}"
-        if shield_held_turn:
-            suffix += f"_held{shield_held_turn:g}"
-        specs = [
-            replace(
-                spec,
-                name=f"{spec.name}{suffix}",
-                shield=True,
-                shield_margin=shield_margin,
-                shield_turn_steps=shield_turn_steps,
-                shield_held_turn=shield_held_turn,
-            )
-            for spec in specs
-        ]
+    if shield is not None:
+        suffix = shield_label(shield)
+        specs = [replace(spec, name=f"{spec.name}{suffix}", shield=shield) for spec in specs]
     seen: dict[str, int] = {}
     unique = []
     for spec in specs:
@@ -164,14 +153,10 @@ def make_pilot_factory(spec: PolicySpec, device: str = "cpu") -> PilotFactory:
     reproducible per episode.
     """
     factory = _bare_pilot_factory(spec, device)
-    if not spec.shield:
+    shield = spec.shield
+    if shield is None:
         return factory
-    config = ShieldConfig(
-        margin=spec.shield_margin,
-        turn_steps=spec.shield_turn_steps,
-        held_turn=spec.shield_held_turn,
-    )
-    return lambda seed: ShieldedPilot(factory(seed), FootprintShield(config))
+    return lambda seed: ShieldedPilot(factory(seed), FootprintShield(shield))
 
 
 def _bare_pilot_factory(spec: PolicySpec, device: str) -> PilotFactory:

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from uav_lerobot.envs.explore_env import ExploreEnv
-from uav_lerobot.envs.rewards import RewardWeights
 from uav_lerobot.rl.policy import PolicyBundle, act
 
 
@@ -39,28 +39,20 @@ def evaluate(
     bundle: PolicyBundle,
     scene: str,
     starts: int,
-    controller: str = "ideal",
     time_limit_s: float = 1500.0,
-    shield_margin: float | None = None,
-    shield_weight: float = RewardWeights.shield,
-    shield_turn_steps: int = 0,
-    shield_held_turn: float = 0.0,
+    **env_kwargs: Any,
 ) -> EvaluationResult:
     """Fly the deterministic policy from evaluation starts ``0..starts-1`` of ``scene``, all
-    episodes stepped together (one batched forward pass per step), through the footprint
-    shield when ``shield_margin`` is set (its reward term weighted by ``shield_weight``, as in
-    the training envs, and its ``turn_steps`` and ``held_turn``)."""
+    episodes stepped together (one batched forward pass per step). ``env_kwargs`` go to each
+    :class:`ExploreEnv` (the controller, the footprint shield and its reward weight: the
+    training envs' own, so the evaluation flies the env the policy learns in)."""
     envs = [
         ExploreEnv(
             scene=scene,
             observations=bundle.observations,
-            controller=controller,
             spawn=i,
             time_limit_s=time_limit_s,
-            shield_margin=shield_margin,
-            shield_turn_steps=shield_turn_steps,
-            shield_held_turn=shield_held_turn,
-            reward_weights=RewardWeights(shield=shield_weight),
+            **env_kwargs,
         )
         for i in range(starts)
     ]

@@ -103,17 +103,25 @@ class FinetuneResult:
     updates: int
 
 
-def _env_kwargs(cfg: FinetuneConfig, observations: str) -> dict[str, Any]:
+def _flight_kwargs(cfg: FinetuneConfig) -> dict[str, Any]:
+    """What the training envs and the periodic evaluation's envs share: the controller, the
+    footprint shield and its reward weight."""
     return {
-        "scene": cfg.env.scene,
-        "observations": observations,
         "controller": cfg.env.controller,
-        "spawn": "train",
-        "time_limit_s": cfg.env.time_limit_s,
         "shield_margin": cfg.env.shield_margin,
         "shield_turn_steps": cfg.env.shield_turn_steps,
         "shield_held_turn": cfg.env.shield_held_turn,
         "reward_weights": {"shield": cfg.env.shield_weight},
+    }
+
+
+def _env_kwargs(cfg: FinetuneConfig, observations: str) -> dict[str, Any]:
+    return {
+        "scene": cfg.env.scene,
+        "observations": observations,
+        "spawn": "train",
+        "time_limit_s": cfg.env.time_limit_s,
+        **_flight_kwargs(cfg),
     }
 
 
@@ -331,12 +339,8 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
                     bundle,
                     cfg.eval.scene,
                     cfg.eval.starts,
-                    cfg.env.controller,
                     cfg.eval.time_limit_s,
-                    cfg.env.shield_margin,
-                    cfg.env.shield_weight,
-                    cfg.env.shield_turn_steps,
-                    cfg.env.shield_held_turn,
+                    **_flight_kwargs(cfg),
                 )
                 append_row(evals_csv, result.row(counters["env_steps"]), EVAL_COLUMNS)
                 counters["next_eval"] += cfg.eval.freq
