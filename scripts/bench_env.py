@@ -1,10 +1,11 @@
 """Env throughput on this machine: policy steps/s per core and for the batched vector env.
 
-Usage: ``python scripts/bench_env.py [--scene train_1] [--steps 4000] [--num-envs 8,16]``.
+Usage: ``python scripts/bench_env.py [--scene train_1] [--steps 4000] [--num-envs 8,16,32]``.
 
 Prints, for one core, policy steps/s with random actions (resets included) for O4 with each
 controller and for O3 (full 48x64 images), the batched vector env's steps/s on 2 cores for
-each of ``--num-envs`` (alternating with one-core rounds), and the cost of the bare primitives
+each of ``--num-envs`` (alternating with one-core rounds) against two lone envs stepped in two
+processes at once (the most a second core can add here), and the cost of the bare primitives
 of one step (64-ray ``mj_multiRay`` + 25 MuJoCo substeps + grid update) with the env's O4-ideal
 rate as a fraction of the primitives' limit.
 """
@@ -12,6 +13,7 @@ rate as a fraction of the primitives' limit.
 from __future__ import annotations
 
 import argparse
+import multiprocessing as mp
 import os
 import platform
 import time
@@ -25,8 +27,9 @@ from uav_lerobot.envs.vector import BatchedVectorEnv
 from uav_lerobot.scenes.mjcf import SCENE_GROUP
 
 
-def single_env_rate(steps: int, **kwargs) -> tuple[float, int]:
-    """Steps/s of one env in this process and its reset count (random actions, resets included)."""
+def single_env_rate(steps: int, barrier=None, **kwargs) -> tuple[float, int]:
+    """Steps/s of one env in this process and its reset count (random actions, resets included);
+    with ``barrier``, the timing starts when every party has warmed up."""
     env = ExploreEnv(**kwargs)
     rng = np.random.default_rng(0)
     actions = rng.uniform([0, -1], [1, 1], size=(steps, 2)).astype(np.float32)
@@ -35,6 +38,8 @@ def single_env_rate(steps: int, **kwargs) -> tuple[float, int]:
         *_, term, trunc, _ = env.step(a)
         if term or trunc:
             env.reset()
+    if barrier is not None:
+        barrier.wait()
     resets = 0
     start = time.perf_counter()
     for a in actions:
@@ -45,6 +50,28 @@ def single_env_rate(steps: int, **kwargs) -> tuple[float, int]:
     elapsed = time.perf_counter() - start
     env.close()
     return steps / elapsed, resets
+
+
+def _timed_in_parallel(barrier, results, steps: int, kwargs: dict) -> None:
+    results.put(single_env_rate(steps, barrier=barrier, **kwargs)[0])
+
+
+def independent_rate(steps: int, processes: int = 2, **kwargs) -> float:
+    """Total steps/s of ``processes`` lone envs, one per process, timed over the same window:
+    what the cores give the step with nothing shared and nothing waited for (the ceiling of any
+    vector env on this machine)."""
+    ctx = mp.get_context("fork")
+    barrier, results = ctx.Barrier(processes), ctx.Queue()
+    workers = [
+        ctx.Process(target=_timed_in_parallel, args=(barrier, results, steps, kwargs))
+        for _ in range(processes)
+    ]
+    for w in workers:
+        w.start()
+    total = sum(results.get() for _ in workers)
+    for w in workers:
+        w.join()
+    return total
 
 
 def vector_env_rate(steps: int, num_envs: int, num_workers: int, **kwargs) -> float:
@@ -108,7 +135,7 @@ def main() -> None:
     parser.add_argument("--scene", default="train_1")
     parser.add_argument("--steps", type=int, default=4000)
     parser.add_argument(
-        "--num-envs", default="8,16", help="comma-separated vector env sizes to measure"
+        "--num-envs", default="8,16,32", help="comma-separated vector env sizes to measure"
     )
     parser.add_argument(
         "--rounds", type=int, default=5, help="alternating vector / one-core rounds"
@@ -149,7 +176,17 @@ def main() -> None:
     sizes = [int(n) for n in args.num_envs.split(",")]
     ratios: dict[int, list[float]] = {n: [] for n in sizes}
     same: dict[int, list[float]] = {n: [] for n in sizes}
+    # Two lone envs in two processes at once, against one alone: how much a second core adds
+    # to this workload on this machine, whatever the vector env does.
+    ceiling: list[float] = []
     for _ in range(args.rounds):
+        one, _ = single_env_rate(args.steps, scene=args.scene, observations="O4")
+        pair = independent_rate(args.steps, scene=args.scene, observations="O4")
+        ceiling.append(pair / one)
+        print(
+            f"two lone envs in 2 processes at once: {pair:8.0f} steps/s vs one alone {one:.0f} "
+            f"= {pair / one:.2f}x"
+        )
         for n in sizes:
             one, _ = single_env_rate(args.steps, scene=args.scene, observations="O4")
             vec = vector_env_rate(args.steps * 2, n, 1, scene=args.scene, observations="O4")
@@ -161,11 +198,15 @@ def main() -> None:
                 f"steps/s vs one env on one core {one:.0f} = {vec / one:.2f}x, vs the {n} "
                 f"envs on one core {serial:.0f} = {vec / serial:.2f}x"
             )
+    print(
+        f"two lone envs at once: median {np.median(ceiling):.2f}x one alone over {args.rounds} "
+        "rounds (the ceiling of a vector env here)"
+    )
     for n in sizes:
         print(
             f"vector env, {n} envs: median {np.median(ratios[n]):.2f}x one env on one core over "
-            f"{args.rounds} rounds (target >= 1.5x); {np.median(same[n]):.2f}x the same envs "
-            "on one core"
+            f"{args.rounds} rounds (target >= 1.5x; {np.median(ratios[n]) / np.median(ceiling):.0%}"
+            f" of the ceiling); {np.median(same[n]):.2f}x the same envs on one core"
         )
 
 
