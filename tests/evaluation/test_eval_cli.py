@@ -8,7 +8,7 @@ import pytest
 
 from uav_lerobot.evaluation.cli import main, normalize_argv
 from uav_lerobot.evaluation.config import EvalConfig, PolicyArgs, plan_evaluation
-from uav_lerobot.evaluation.policies import make_pilot_factory
+from uav_lerobot.evaluation.policies import RandomPilot, make_pilot_factory
 from uav_lerobot.experts.shield import ShieldConfig
 
 CLI = [sys.executable, "-m", "uav_lerobot.evaluation.cli"]
@@ -141,7 +141,7 @@ def test_the_shield_options_reach_the_shield_and_the_label(tmp_path):
         assert make_pilot_factory(spec)(0).shield.config == shield
     (bare,) = plan_evaluation(replace(cfg, shield=False, shield_margin=0.01)).policies
     assert (bare.name, bare.shield) == ("random", None)
-    assert not hasattr(make_pilot_factory(bare)(0), "shield")
+    assert type(make_pilot_factory(bare)(0)) is RandomPilot  # no ShieldedPilot around it
 
 
 def test_help_explains_the_flags():
