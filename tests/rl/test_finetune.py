@@ -13,6 +13,7 @@ import torch
 
 from uav_lerobot.rl import cli
 from uav_lerobot.rl.buffer import ReplayBuffer
+from uav_lerobot.rl.config import EvalSection, FinetuneConfig
 from uav_lerobot.rl.curves import append_row
 from uav_lerobot.rl.evaluate import evaluate
 from uav_lerobot.rl.layout import last_checkpoint
@@ -225,6 +226,14 @@ def test_bad_invocations_are_refused_with_a_reason(tmp_path: Path, capsys) -> No
     assert "--env.shield_turn_steps must be >= 0" in capsys.readouterr().err
     assert cli.main(["--from-scratch=true", "--env.shield_held_turn=1"]) == 2
     assert "--env.shield_held_turn must be in [0, 1)" in capsys.readouterr().err
+    assert cli.main(["--from-scratch=true", "--eval.scene=gen:101,nowhere"]) == 2
+    assert "unknown scene 'nowhere'" in capsys.readouterr().err
+    assert cli.main(["--from-scratch=true", "--eval.scene=tiny", "--eval.starts=9"]) == 2
+    assert "'tiny' has 8 evaluation starts, fewer than --eval.starts=9" in capsys.readouterr().err
+    assert cli.main(["--from-scratch=true", "--eval.starts=0"]) == 2
+    assert "--eval.starts must be > 0" in capsys.readouterr().err
+    # Without periodic evaluations its scenes and starts are not looked at.
+    FinetuneConfig(from_scratch=True, eval=EvalSection(scene="nowhere", starts=0, freq=0))
     assert cli.main(["--from-scratch=true", "--env.shield_turn_steps=12"]) == 2
     assert "give --env.shield_margin too" in capsys.readouterr().err
     assert cli.main(["--from-scratch=true", "--env.shield_held_turn=0.15"]) == 2
@@ -285,3 +294,20 @@ def test_the_periodic_evaluation_weights_the_shield_term_as_the_training_envs_do
     # The weight changes only the reward: the same flights, paid more the more it counts.
     assert len({(r.coverage, r.time_s) for r in flights.values()}) == 1
     assert flights[0.0].return_ > flights[0.5].return_ > flights[2.0].return_
+
+
+def test_the_periodic_evaluation_averages_every_episode_of_several_scenes(
+    tiny_sac_network: dict,
+) -> None:
+    torch.manual_seed(0)
+    bundle = new_policy("O4", 0.01, True, tiny_sac_network)
+    alone = {
+        scene: evaluate(bundle, scene, starts=2, time_limit_s=10.0) for scene in (OPEN_ROOM, "tiny")
+    }
+    both = evaluate(bundle, f"{OPEN_ROOM}, tiny", starts=2, time_limit_s=10.0)
+    assert both.episodes == 4 and all(r.episodes == 2 for r in alone.values())
+    for field in ("coverage", "success_rate", "collision_rate", "time_s", "return_"):
+        expected = np.mean([getattr(r, field) for r in alone.values()])
+        assert getattr(both, field) == pytest.approx(expected), field
+    with pytest.raises(ValueError, match="no evaluation scene"):
+        evaluate(bundle, " , ", starts=2)

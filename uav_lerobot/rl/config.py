@@ -86,11 +86,12 @@ class OfflineSection:
 
 @dataclass
 class EvalSection:
-    """Periodic evaluation of the deterministic policy on a held-out scene."""
+    """Periodic evaluation of the deterministic policy on held-out scenes."""
 
-    # Held-out scene (not a training scene, not a test scene by default).
+    # Held-out scene (not a training scene, not a test scene by default); comma-separated
+    # for several, each flown from the same starts.
     scene: str = "gen:101"
-    # Its evaluation starts used (0..n-1).
+    # Evaluation starts used per scene (0..n-1).
     starts: int = 4
     # Evaluate every this many env steps (0: never).
     freq: int = 50_000
@@ -157,6 +158,24 @@ class FinetuneConfig:
     encoder_depths: tuple[int, ...] = (1, 1, 1)
     progress: bool = True
 
+    def _check_eval_scenes(self) -> None:
+        """Every periodic-evaluation scene exists and has ``--eval.starts`` fixed starts, so a
+        bad name fails now rather than at the first evaluation."""
+        from uav_lerobot.scenes.catalog import scene_info
+
+        if self.eval.starts <= 0:
+            raise ValueError(f"--eval.starts must be > 0, got {self.eval.starts}")
+        names = [name.strip() for name in self.eval.scene.split(",") if name.strip()]
+        if not names:
+            raise ValueError("--eval.scene is empty (or set --eval.freq=0: no evaluation)")
+        for name in names:
+            available = scene_info(name).n_evaluation_starts
+            if available < self.eval.starts:
+                raise ValueError(
+                    f"--eval.scene {name!r} has {available} evaluation starts, fewer than "
+                    f"--eval.starts={self.eval.starts}"
+                )
+
     def __post_init__(self) -> None:
         if not self.from_scratch and not self.policy.path and not self.resume:
             raise ValueError(
@@ -203,6 +222,8 @@ class FinetuneConfig:
                 "--env.shield_turn_steps and --env.shield_held_turn apply to the shield: "
                 "give --env.shield_margin too"
             )
+        if self.eval.freq:
+            self._check_eval_scenes()
         if not 0.0 < self.offline.ratio < 1.0:
             raise ValueError(f"--offline.ratio must be in (0, 1), got {self.offline.ratio}")
         if self.offline.bc_weight < 0:

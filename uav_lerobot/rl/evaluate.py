@@ -42,24 +42,30 @@ def evaluate(
     time_limit_s: float = 1500.0,
     **env_kwargs: Any,
 ) -> EvaluationResult:
-    """Fly the deterministic policy from evaluation starts ``0..starts-1`` of ``scene``, all
-    episodes stepped together (one batched forward pass per step). ``env_kwargs`` go to each
+    """Fly the deterministic policy from evaluation starts ``0..starts-1`` of each of the
+    comma-separated scenes ``scene``, all episodes stepped together (one batched forward pass
+    per step); the result averages every episode. ``env_kwargs`` go to each
     :class:`ExploreEnv` (the controller, the footprint shield and its reward weight: the
     training envs' own, so the evaluation flies the env the policy learns in)."""
+    scenes = [name.strip() for name in scene.split(",") if name.strip()]
+    if not scenes:
+        raise ValueError(f"no evaluation scene in {scene!r}")
     envs = [
         ExploreEnv(
-            scene=scene,
+            scene=name,
             observations=bundle.observations,
             spawn=i,
             time_limit_s=time_limit_s,
             **env_kwargs,
         )
+        for name in scenes
         for i in range(starts)
     ]
-    observations = [env.reset(seed=i)[0] for i, env in enumerate(envs)]
-    returns = np.zeros(starts)
-    final: list[dict | None] = [None] * starts
-    running = list(range(starts))
+    seeds = [i for _ in scenes for i in range(starts)]
+    observations = [env.reset(seed=seed)[0] for seed, env in zip(seeds, envs, strict=True)]
+    returns = np.zeros(len(envs))
+    final: list[dict | None] = [None] * len(envs)
+    running = list(range(len(envs)))
     while running:
         batch = {key: np.stack([observations[i][key] for i in running]) for key in observations[0]}
         actions = act(bundle, batch, stochastic=False)
@@ -77,7 +83,7 @@ def evaluate(
         env.close()
     infos = [f for f in final if f is not None]
     return EvaluationResult(
-        episodes=starts,
+        episodes=len(envs),
         coverage=float(np.mean([f["coverage"] for f in infos])),
         success_rate=float(np.mean([f["is_success"] for f in infos])),
         collision_rate=float(np.mean([f["collided"] for f in infos])),
