@@ -275,11 +275,17 @@ def test_sac_from_scratch_learns_to_cover_the_open_room(tmp_path: Path) -> None:
     assert result.collision_rate <= 0.25, result
 
 
-def test_the_periodic_evaluation_weights_the_shield_term_as_the_training_envs_do(
-    tiny_sac_network: dict,
-) -> None:
+@pytest.fixture
+def untrained_policy(tiny_sac_network: dict):
+    """A fresh, seeded O4 uav_sac policy of the tiny network sizes."""
     torch.manual_seed(0)
-    bundle = new_policy("O4", 0.01, True, tiny_sac_network)
+    return new_policy("O4", 0.01, True, tiny_sac_network)
+
+
+def test_the_periodic_evaluation_weights_the_shield_term_as_the_training_envs_do(
+    untrained_policy,
+) -> None:
+    bundle = untrained_policy
     flights = {
         weight: evaluate(
             bundle,
@@ -297,10 +303,9 @@ def test_the_periodic_evaluation_weights_the_shield_term_as_the_training_envs_do
 
 
 def test_the_periodic_evaluation_averages_every_episode_of_several_scenes(
-    tiny_sac_network: dict,
+    untrained_policy,
 ) -> None:
-    torch.manual_seed(0)
-    bundle = new_policy("O4", 0.01, True, tiny_sac_network)
+    bundle = untrained_policy
     alone = {
         scene: evaluate(bundle, scene, starts=2, time_limit_s=10.0) for scene in (OPEN_ROOM, "tiny")
     }
