@@ -17,3 +17,9 @@ def underscore_flag(arg: str) -> str:
 def underscore_flags(argv: Sequence[str]) -> list[str]:
     """:func:`underscore_flag` of every argument."""
     return [underscore_flag(a) for a in argv]
+
+
+def comma_list(value: str | None) -> list[str]:
+    """``"a, b,,c"`` -> ``["a", "b", "c"]``: the items of a comma-separated flag value, blanks
+    dropped (``None`` or ``""``: none)."""
+    return [v.strip() for v in (value or "").split(",") if v.strip()]

@@ -7,18 +7,15 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from uav_lerobot.cli_args import comma_list
 from uav_lerobot.evaluation.metrics import DEFAULT_COVERAGE_TIMES, report_times
 from uav_lerobot.evaluation.policies import PolicySpec, resolve_policies
 from uav_lerobot.evaluation.runner import EpisodeJob, RunSettings
-from uav_lerobot.experts.shield import ShieldConfig
+from uav_lerobot.experts.shield import ShieldConfig, shield_from_flags
 from uav_lerobot.scenes.catalog import TEST_SCENES, load_scene
 from uav_lerobot.scenes.spawns import evaluation_start_indices
 
 CONTROLLERS = ("ideal", "quadrotor")
-
-
-def _split(value: str | None) -> list[str]:
-    return [v.strip() for v in (value or "").split(",") if v.strip()]
 
 
 @dataclass
@@ -138,7 +135,7 @@ class EvalPlan:
 
 def _times(value: str) -> list[float]:
     try:
-        return [float(t) for t in _split(value)]
+        return [float(t) for t in comma_list(value)]
     except ValueError as e:
         raise ValueError(f"--coverage_times must be comma-separated seconds, got {value!r}") from e
 
@@ -168,35 +165,24 @@ def plan_evaluation(cfg: EvalConfig) -> EvalPlan:
         )
     if cfg.record_root is not None and cfg.record_repo_id is None:
         raise ValueError("--record_root needs --record_repo_id")
-    if cfg.shield_margin < 0:
-        raise ValueError(f"--shield_margin must be >= 0, got {cfg.shield_margin}")
+    shield = shield_from_flags("", cfg.shield_margin, cfg.shield_turn_steps, cfg.shield_held_turn)
     if cfg.shield_margin != ShieldConfig.margin and not cfg.shield:
         raise ValueError("--shield_margin applies to the shield: give --shield=true too")
-    if cfg.shield_turn_steps < 0:
-        raise ValueError(f"--shield_turn_steps must be >= 0, got {cfg.shield_turn_steps}")
     if cfg.shield_turn_steps and not cfg.shield:
         raise ValueError("--shield_turn_steps applies to the shield: give --shield=true too")
-    if not 0.0 <= cfg.shield_held_turn < 1.0:
-        raise ValueError(f"--shield_held_turn must be in [0, 1), got {cfg.shield_held_turn}")
     if cfg.shield_held_turn and not cfg.shield:
         raise ValueError("--shield_held_turn applies to the shield: give --shield=true too")
-    names = _split(cfg.policy.name)
-    paths = _split(cfg.policy.path)
+    names = comma_list(cfg.policy.name)
+    paths = comma_list(cfg.policy.path)
     policies = resolve_policies(
         names or ([] if paths else ["frontier"]),
         paths,
         cfg.observations,
         cfg.frontier_mode,
-        shield=ShieldConfig(
-            margin=cfg.shield_margin,
-            turn_steps=cfg.shield_turn_steps,
-            held_turn=cfg.shield_held_turn,
-        )
-        if cfg.shield
-        else None,
+        shield=shield if cfg.shield else None,
         sample_actions=cfg.sample_actions,
     )
-    scenes = tuple(dict.fromkeys(_split(cfg.scenes)))
+    scenes = tuple(dict.fromkeys(comma_list(cfg.scenes)))
     if not scenes:
         raise ValueError("--scenes is empty")
     starts = {}

@@ -52,16 +52,32 @@ class ShieldConfig:
     # corner the escape just turned it out of (docs/evaluation.md).
     turn_steps: int = 0
 
+    def __post_init__(self) -> None:
+        if self.margin < 0:
+            raise ValueError(f"margin must be >= 0, got {self.margin}")
+        if self.turn_steps < 0:
+            raise ValueError(f"turn_steps must be >= 0, got {self.turn_steps}")
+        if not 0.0 <= self.held_turn < 1.0:
+            raise ValueError(f"held_turn must be in [0, 1), got {self.held_turn}")
+
+
+def shield_from_flags(
+    prefix: str, margin: float, turn_steps: int, held_turn: float
+) -> ShieldConfig:
+    """The :class:`ShieldConfig` of a CLI's ``--<prefix>shield_margin``,
+    ``--<prefix>shield_turn_steps`` and ``--<prefix>shield_held_turn``; a bad value raises
+    ``ValueError`` naming its flag."""
+    try:
+        return ShieldConfig(margin=margin, turn_steps=turn_steps, held_turn=held_turn)
+    except ValueError as e:
+        raise ValueError(f"--{prefix}shield_{e}") from None
+
 
 class FootprintShield:
     """The footprint guard with no memory between steps (module docstring)."""
 
     def __init__(self, config: ShieldConfig | None = None) -> None:
         self.config = config or ShieldConfig()
-        if self.config.turn_steps < 0:
-            raise ValueError(f"turn_steps must be >= 0, got {self.config.turn_steps}")
-        if not 0.0 <= self.config.held_turn < 1.0:
-            raise ValueError(f"held_turn must be in [0, 1), got {self.config.held_turn}")
         self._guard: FootprintGuard | None = None
         self._turn = 0.0  # yaw rate of the escape turn in progress
         self._turns_left = 0  # steps it may still go on (only with turn_steps)

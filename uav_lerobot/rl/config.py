@@ -16,8 +16,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from uav_lerobot.cli_args import comma_list
 from uav_lerobot.envs.observations import OBSERVATION_SETS
 from uav_lerobot.envs.rewards import RewardWeights
+from uav_lerobot.experts.shield import ShieldConfig, shield_from_flags
 
 FINETUNE_LR, FINETUNE_TEMPERATURE = 1e-5, 0.01
 SCRATCH_LR, SCRATCH_TEMPERATURE = 3e-4, 0.2
@@ -165,7 +167,7 @@ class FinetuneConfig:
 
         if self.eval.starts <= 0:
             raise ValueError(f"--eval.starts must be > 0, got {self.eval.starts}")
-        names = [name.strip() for name in self.eval.scene.split(",") if name.strip()]
+        names = comma_list(self.eval.scene)
         if not names:
             raise ValueError("--eval.scene is empty (or set --eval.freq=0: no evaluation)")
         for name in names:
@@ -203,16 +205,13 @@ class FinetuneConfig:
             raise ValueError(
                 "--prefill, --updates_per_step and --critic_warmup_updates must be >= 0"
             )
-        if self.env.shield_margin is not None and self.env.shield_margin < 0:
-            raise ValueError(f"--env.shield_margin must be >= 0, got {self.env.shield_margin}")
-        if not 0.0 <= self.env.shield_held_turn < 1.0:
-            raise ValueError(
-                f"--env.shield_held_turn must be in [0, 1), got {self.env.shield_held_turn}"
-            )
-        if self.env.shield_turn_steps < 0:
-            raise ValueError(
-                f"--env.shield_turn_steps must be >= 0, got {self.env.shield_turn_steps}"
-            )
+        margin = self.env.shield_margin
+        shield_from_flags(
+            "env.",
+            ShieldConfig.margin if margin is None else margin,
+            self.env.shield_turn_steps,
+            self.env.shield_held_turn,
+        )
         if self.env.shield_weight < 0:
             raise ValueError(f"--env.shield_weight must be >= 0, got {self.env.shield_weight}")
         if self.env.shield_margin is None and (

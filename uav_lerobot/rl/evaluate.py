@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from uav_lerobot.cli_args import comma_list
 from uav_lerobot.envs.explore_env import ExploreEnv
 from uav_lerobot.rl.policy import PolicyBundle, act
 
@@ -47,7 +48,7 @@ def evaluate(
     per step); the result averages every episode. ``env_kwargs`` go to each
     :class:`ExploreEnv` (the controller, the footprint shield and its reward weight: the
     training envs' own, so the evaluation flies the env the policy learns in)."""
-    scenes = [name.strip() for name in scene.split(",") if name.strip()]
+    scenes = comma_list(scene)
     if not scenes:
         raise ValueError(f"no evaluation scene in {scene!r}")
     envs = [
