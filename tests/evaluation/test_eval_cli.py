@@ -73,12 +73,6 @@ def test_other_bad_flags_are_reported(capsys, tmp_path):
         capsys, "--policy=random", "--shield=true", "--shield-held-turn=1"
     )
     assert "give --shield=true too" in _error(capsys, "--policy=random", "--shield-held-turn=0.1")
-    assert "--shield_recover_after must be >= 0" in _error(
-        capsys, "--policy=random", "--shield=true", "--shield-recover-after=-1"
-    )
-    assert "give --shield=true too" in _error(
-        capsys, "--policy=random", "--shield-recover-after=240"
-    )
     missing = tmp_path / "nope"
     assert "is not a directory" in _error(capsys, f"--policy.path={missing}")
 
@@ -140,11 +134,6 @@ def test_the_shield_options_reach_the_shield_and_the_label(tmp_path):
             "random+shield_m0.1_turn12_held0.15",
             ShieldConfig(margin=0.1, turn_steps=12, held_turn=0.15),
         ),
-        (
-            {"shield_turn_steps": 12, "shield_held_turn": 0.15, "shield_recover_after": 240},
-            "random+shield_m0.1_turn12_held0.15_recover240",
-            ShieldConfig(margin=0.1, turn_steps=12, held_turn=0.15, recover_after=240),
-        ),
     ]
     for options, label, shield in cases:
         (spec,) = plan_evaluation(replace(cfg, **options)).policies
@@ -170,7 +159,6 @@ def test_help_explains_the_flags():
         "--shield_margin",
         "--shield_turn_steps",
         "--shield_held_turn",
-        "--shield_recover_after",
         "window_frontier (memoryless), random",
     ):
         assert flag in out

@@ -68,29 +68,23 @@ def test_the_shield_holds_a_move_into_unseen_space_and_has_no_memory(env) -> Non
     assert np.array_equal(shield.filter(s, go), seen)  # the blind step left nothing behind
 
 
-@pytest.mark.parametrize(("turn_steps", "recover_after"), [(0, 0), (12, 0), (12, 4)])
-def test_the_env_option_flies_exactly_what_a_shielded_pilot_flies(
-    turn_steps: int, recover_after: int
-) -> None:
+@pytest.mark.parametrize("turn_steps", [0, 12])
+def test_the_env_option_flies_exactly_what_a_shielded_pilot_flies(turn_steps: int) -> None:
     """``ExploreEnv(shield_margin=m)`` filters inside ``step`` what ``ShieldedPilot`` filters
     before it: the same random actions give the same flight, step for step."""
     margin = 0.1
     outside = ExploreEnv(scene="tiny", observations="O4")
     inside = ExploreEnv(
-        scene="tiny",
-        observations="O4",
-        shield_margin=margin,
-        shield_turn_steps=turn_steps,
-        shield_recover_after=recover_after,
+        scene="tiny", observations="O4", shield_margin=margin, shield_turn_steps=turn_steps
     )
-    config = ShieldConfig(margin=margin, turn_steps=turn_steps, recover_after=recover_after)
+    config = ShieldConfig(margin=margin, turn_steps=turn_steps)
     pilot = ShieldedPilot(RandomPilot(4), FootprintShield(config))
     wanted_actions = RandomPilot(4)  # seed 4: the escape turns go on for more than one step
     obs, _ = outside.reset(seed=4)
     inside.reset(seed=4)
     pilot.reset(outside)
     wanted_actions.reset(inside)
-    interventions = recovery_steps = 0
+    interventions = 0
     for _ in range(120):
         executed = pilot.act(outside, obs)
         obs, reward, terminated, _, info = outside.step(executed)
@@ -103,11 +97,9 @@ def test_the_env_option_flies_exactly_what_a_shielded_pilot_flies(
         assert info_in["reward_shield"] == pytest.approx(-0.5 * change)
         assert terminated_in == terminated
         interventions += info_in["shield_intervened"]
-        recovery_steps += tuple(executed) == (1.0, 0.0) and tuple(wanted) != (1.0, 0.0)
         if terminated:
             break
     assert interventions == pilot.interventions > 0
-    assert (recovery_steps > 0) == (recover_after > 0)  # the random pilot never flies (1, 0)
     assert not info_in["collided"]
 
 
@@ -203,63 +195,3 @@ def test_held_turn_gives_a_pilot_pushing_into_a_wall_the_escape() -> None:
     assert tuple(freed.filter(s, np.array(push[0], np.float32))) == (0.0, -1.0)
     with pytest.raises(ValueError, match="held_turn must be in"):
         FootprintShield(ShieldConfig(held_turn=1.0))
-
-
-def test_recover_after_flies_a_stalled_drone_out_along_the_most_open_heading() -> None:
-    """The turn-back cycle in front of the wall again, on a map that never grows: after
-    ``recover_after`` steps the shield turns the drone in place to face along the wall, the
-    most open heading (forward is blocked, left comes before right), and flies it 2 m
-    straight, never touching the wall; then the pilot has the drone back."""
-    s, guard = _facing_a_wall()
-    wanted = (0.0, 1.0)
-    cycling = _fly_synthetic(FootprintShield(ShieldConfig(margin=0.1)), s, wanted, 60)
-    shield = FootprintShield(ShieldConfig(margin=0.1, recover_after=20))
-    flown = _fly_synthetic(shield, s, wanted, 60)
-    assert flown[:20] == cycling[:20]  # the cycle, untouched until the stall is long enough
-    straight = [k for k, (_, a) in enumerate(flown) if a == (1.0, 0.0)]
-    assert straight[:8] == list(range(straight[0], straight[0] + 8))  # 8 steps of 0.25 m
-    start, end = flown[straight[0] - 1][0], flown[straight[7]][0]
-    assert start[2] == pytest.approx(np.pi / 2)  # it faced along the wall, to the left ...
-    assert end[:2] == pytest.approx((start[0], start[1] + 2.0))  # ... and flew 2 m along it
-    assert all(a[0] == 0.0 and a[1] > 0 for _, a in flown[20 : straight[0]])  # turns in place
-    points = guard.nearby_obstacles(s.states, *s.pose[:2])
-    assert min(guard.clearances(points, [p for p, _ in flown])) >= 0.0
-
-
-def test_a_second_recovery_from_the_same_place_tries_another_heading() -> None:
-    """A hovering pilot, stalled in front of the wall: the first recovery turns it left and
-    flies it away; put back where it stalled, with the map still not grown, the next one turns
-    right instead; a new episode (``reset``) forgets the heading tried."""
-    s, _ = _facing_a_wall()
-    shield = FootprintShield(ShieldConfig(margin=0.1, recover_after=5))
-    hover = (0.0, 0.0)
-    first = _fly_synthetic(shield, s, hover, 21)  # 5 hovering, 7 turning, 8 straight, 1 done
-    assert [a for _, a in first[:5]] == [hover] * 5 and first[5][1][1] > 0  # turns left
-    assert first[-1][0][1] == pytest.approx(s.pose[1] + 2.0)  # flown 2 m along the wall
-    assert first[-1][1] == hover  # the recovery is over: the pilot's action again
-    again = _fly_synthetic(shield, s, hover, 5)  # back at the stall, the map as it was
-    assert [a for _, a in again[:4]] == [hover] * 4
-    assert again[4][1][0] == 0.0 and again[4][1][1] < 0  # turns right this time
-    shield.reset()
-    assert _fly_synthetic(shield, s, hover, 6)[5][1][1] > 0  # left again
-
-
-def test_recover_after_waits_while_the_map_grows_and_refuses_bad_values() -> None:
-    s, _ = _facing_a_wall()
-    states = s.states.copy()
-    states[:, :20] = CellState.UNKNOWN  # the half of the map behind the drone is unseen
-    shield = FootprintShield(ShieldConfig(margin=0.1, recover_after=5))
-    hover = np.zeros(2, np.float32)
-    for k in range(20):
-        states[k, 0:10] = CellState.FREE  # 10 new cells seen on every step
-        assert tuple(shield.filter(replace(s, states=states.copy()), hover)) == (0.0, 0.0)
-    for _ in range(4):  # the map stops growing: a recovery on the 5th step without growth
-        assert tuple(shield.filter(replace(s, states=states), hover)) == (0.0, 0.0)
-    assert tuple(shield.filter(replace(s, states=states), hover)) != (0.0, 0.0)
-    for bad, match in (
-        ({"recover_after": -1}, "recover_after must be >= 0"),
-        ({"recover_distance": 0.0}, "recover_distance must be > 0"),
-        ({"progress_cells": 0}, "progress_cells >= 1"),
-    ):
-        with pytest.raises(ValueError, match=match):
-            ShieldConfig(**bad)

@@ -226,8 +226,6 @@ def test_bad_invocations_are_refused_with_a_reason(tmp_path: Path, capsys) -> No
     assert "--env.shield_turn_steps must be >= 0" in capsys.readouterr().err
     assert cli.main(["--from-scratch=true", "--env.shield_held_turn=1"]) == 2
     assert "--env.shield_held_turn must be in [0, 1)" in capsys.readouterr().err
-    assert cli.main(["--from-scratch=true", "--env.shield_recover_after=-1"]) == 2
-    assert "--env.shield_recover_after must be >= 0" in capsys.readouterr().err
     assert cli.main(["--from-scratch=true", "--eval.scene=gen:101,nowhere"]) == 2
     assert "unknown scene 'nowhere'" in capsys.readouterr().err
     assert cli.main(["--from-scratch=true", "--eval.scene=tiny", "--eval.starts=9"]) == 2
@@ -239,8 +237,6 @@ def test_bad_invocations_are_refused_with_a_reason(tmp_path: Path, capsys) -> No
     assert cli.main(["--from-scratch=true", "--env.shield_turn_steps=12"]) == 2
     assert "give --env.shield_margin too" in capsys.readouterr().err
     assert cli.main(["--from-scratch=true", "--env.shield_held_turn=0.15"]) == 2
-    assert "give --env.shield_margin too" in capsys.readouterr().err
-    assert cli.main(["--from-scratch=true", "--env.shield_recover_after=240"]) == 2
     assert "give --env.shield_margin too" in capsys.readouterr().err
 
 

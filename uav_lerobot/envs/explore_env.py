@@ -81,9 +81,6 @@ class ExploreEnv(gym.Env):
             up to this many steps until a straight move is accepted; 0, the default: one step).
         shield_held_turn: the shield's ``held_turn`` (a vetoed action left turning no faster
             than this counts as held, so the escape is tried; 0, the default: no turn at all).
-        shield_recover_after: the shield's ``recover_after`` (after this many steps without
-            the map growing, a recovery turns the drone to the most open heading and flies
-            it out; 0, the default: never).
         render_mode: ``"rgb_array"`` for :meth:`render`.
         seed: seeds the env's random generator (like ``reset(seed=...)`` on the first reset).
     """
@@ -104,7 +101,6 @@ class ExploreEnv(gym.Env):
         shield_margin: float | None = None,
         shield_turn_steps: int = 0,
         shield_held_turn: float = 0.0,
-        shield_recover_after: int = 0,
         render_mode: str | None = None,
         seed: int | None = None,
     ) -> None:
@@ -138,7 +134,6 @@ class ExploreEnv(gym.Env):
                     margin=float(shield_margin),
                     turn_steps=int(shield_turn_steps),
                     held_turn=float(shield_held_turn),
-                    recover_after=int(shield_recover_after),
                 )
             )
         )

@@ -80,11 +80,6 @@ class EvalConfig:
     # yaw-rate fraction) counts as held, so the escape is tried (0: no turn at all); labels
     # get "_held<turn>". Frees a policy that pushes into a wall with a small turn.
     shield_held_turn: float = ShieldConfig.held_turn
-    # After this many steps (0.25 s each) in which the drone's own map has not grown, the shield
-    # flies a recovery whatever the policy asks: a turn in place towards the most open heading
-    # on the map, then up to 2 m straight along it (0: never); labels get "_recover<steps>".
-    # Breaks the stalls a memoryless policy and the shield hold each other in.
-    shield_recover_after: int = ShieldConfig.recover_after
     # Draw every checkpoint policy's action from its distribution (seeded per episode) instead
     # of taking the deterministic one; labels get "+sampled". The baselines are unchanged.
     sample_actions: bool = False
@@ -170,21 +165,13 @@ def plan_evaluation(cfg: EvalConfig) -> EvalPlan:
         )
     if cfg.record_root is not None and cfg.record_repo_id is None:
         raise ValueError("--record_root needs --record_repo_id")
-    shield = shield_from_flags(
-        "",
-        cfg.shield_margin,
-        cfg.shield_turn_steps,
-        cfg.shield_held_turn,
-        cfg.shield_recover_after,
-    )
+    shield = shield_from_flags("", cfg.shield_margin, cfg.shield_turn_steps, cfg.shield_held_turn)
     if cfg.shield_margin != ShieldConfig.margin and not cfg.shield:
         raise ValueError("--shield_margin applies to the shield: give --shield=true too")
     if cfg.shield_turn_steps and not cfg.shield:
         raise ValueError("--shield_turn_steps applies to the shield: give --shield=true too")
     if cfg.shield_held_turn and not cfg.shield:
         raise ValueError("--shield_held_turn applies to the shield: give --shield=true too")
-    if cfg.shield_recover_after and not cfg.shield:
-        raise ValueError("--shield_recover_after applies to the shield: give --shield=true too")
     names = comma_list(cfg.policy.name)
     paths = comma_list(cfg.policy.path)
     policies = resolve_policies(

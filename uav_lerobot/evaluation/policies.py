@@ -61,16 +61,13 @@ class RandomPilot(ScriptedPilot):
 def shield_label(shield: ShieldConfig) -> str:
     """The label suffix of a policy flown through ``shield``: ``+shield``, or
     ``+shield_m<margin>`` when the margin is not the default, then ``_turn<steps>`` when
-    ``turn_steps`` is set, ``_held<turn>`` when ``held_turn`` is and ``_recover<steps>`` when
-    ``recover_after`` is."""
+    ``turn_steps`` is set and ``_held<turn>`` when ``held_turn`` is."""
     default = shield.margin == ShieldConfig.margin
     suffix = "+shield" if default else f"+shield_m{shield.margin:g}"
     if shield.turn_steps:
         suffix += f"_turn{shield.turn_steps}"
     if shield.held_turn:
         suffix += f"_held{shield.held_turn:g}"
-    if shield.recover_after:
-        suffix += f"_recover{shield.recover_after}"
     return suffix
 
 

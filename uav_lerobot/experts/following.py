@@ -162,14 +162,11 @@ class FootprintGuard:
         self.known_free = np.zeros(spec.shape, dtype=bool)
         self._cell_radius = spec.resolution / math.sqrt(2.0)
 
-    def nearby_obstacles(
-        self, states: np.ndarray, x: float, y: float, reach: float | None = None
-    ) -> np.ndarray:
-        """``(k, 2)`` world centres of the obstacle cells within the window around ``(x, y)``
-        (or within ``reach`` m of it, in x and y): OCCUPIED cells, and UNKNOWN cells outside
-        :attr:`known_free` (the drone never turns into space it has not seen)."""
-        spec = self.spec
-        r = self._radius if reach is None else math.ceil(reach / spec.resolution)
+    def nearby_obstacles(self, states: np.ndarray, x: float, y: float) -> np.ndarray:
+        """``(k, 2)`` world centres of the obstacle cells within the window around ``(x, y)``:
+        OCCUPIED cells, and UNKNOWN cells outside :attr:`known_free` (the drone never turns
+        into space it has not seen)."""
+        spec, r = self.spec, self._radius
         iy, ix = spec.world_to_cell(x, y)
         iy, ix = int(iy), int(ix)
         rows = slice(max(iy - r, 0), iy + r + 1)

@@ -59,9 +59,6 @@ class EnvSection:
     # The shield's held_turn: a vetoed action left turning no faster than this counts as held,
     # so the escape is tried (0: no turn at all; only with --env.shield_margin).
     shield_held_turn: float = 0.0
-    # The shield's recover_after: after this many steps without the map growing, it turns the
-    # drone to the most open heading and flies it out (0: never; only with --env.shield_margin).
-    shield_recover_after: int = 0
     # Parallel envs of the batched vector env.
     num_envs: int = 8
     # Worker processes besides this one (1 uses both cores of a 2-core machine).
@@ -214,16 +211,15 @@ class FinetuneConfig:
             ShieldConfig.margin if margin is None else margin,
             self.env.shield_turn_steps,
             self.env.shield_held_turn,
-            self.env.shield_recover_after,
         )
         if self.env.shield_weight < 0:
             raise ValueError(f"--env.shield_weight must be >= 0, got {self.env.shield_weight}")
         if self.env.shield_margin is None and (
-            self.env.shield_turn_steps or self.env.shield_held_turn or self.env.shield_recover_after
+            self.env.shield_turn_steps or self.env.shield_held_turn
         ):
             raise ValueError(
-                "--env.shield_turn_steps, --env.shield_held_turn and "
-                "--env.shield_recover_after apply to the shield: give --env.shield_margin too"
+                "--env.shield_turn_steps and --env.shield_held_turn apply to the shield: "
+                "give --env.shield_margin too"
             )
         if self.eval.freq:
             self._check_eval_scenes()

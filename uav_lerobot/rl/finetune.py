@@ -111,7 +111,6 @@ def _flight_kwargs(cfg: FinetuneConfig) -> dict[str, Any]:
         "shield_margin": cfg.env.shield_margin,
         "shield_turn_steps": cfg.env.shield_turn_steps,
         "shield_held_turn": cfg.env.shield_held_turn,
-        "shield_recover_after": cfg.env.shield_recover_after,
         "reward_weights": {"shield": cfg.env.shield_weight},
     }
 
