@@ -73,6 +73,10 @@ def test_other_bad_flags_are_reported(capsys, tmp_path):
         capsys, "--policy=random", "--shield=true", "--shield-held-turn=1"
     )
     assert "give --shield=true too" in _error(capsys, "--policy=random", "--shield-held-turn=0.1")
+    assert "give --shield=true too" in _error(capsys, "--policy=random", "--shield-turn-room=0.1")
+    assert "--shield_turn_room must be >= 0" in _error(
+        capsys, "--policy=random", "--shield=true", "--shield-turn-room=-0.1"
+    )
     missing = tmp_path / "nope"
     assert "is not a directory" in _error(capsys, f"--policy.path={missing}")
 
@@ -134,6 +138,11 @@ def test_the_shield_options_reach_the_shield_and_the_label(tmp_path):
             "random+shield_m0.1_turn12_held0.15",
             ShieldConfig(margin=0.1, turn_steps=12, held_turn=0.15),
         ),
+        (
+            {"shield_turn_steps": 12, "shield_turn_room": 0.05},
+            "random+shield_m0.1_turn12_room0.05",
+            ShieldConfig(margin=0.1, turn_steps=12, turn_room=0.05),
+        ),
     ]
     for options, label, shield in cases:
         (spec,) = plan_evaluation(replace(cfg, **options)).policies
@@ -159,6 +168,7 @@ def test_help_explains_the_flags():
         "--shield_margin",
         "--shield_turn_steps",
         "--shield_held_turn",
+        "--shield_turn_room",
         "window_frontier (memoryless), random",
     ):
         assert flag in out

@@ -68,16 +68,22 @@ def test_the_shield_holds_a_move_into_unseen_space_and_has_no_memory(env) -> Non
     assert np.array_equal(shield.filter(s, go), seen)  # the blind step left nothing behind
 
 
-@pytest.mark.parametrize("turn_steps", [0, 12])
-def test_the_env_option_flies_exactly_what_a_shielded_pilot_flies(turn_steps: int) -> None:
+@pytest.mark.parametrize(("turn_steps", "turn_room"), [(0, None), (12, None), (12, 0.05)])
+def test_the_env_option_flies_exactly_what_a_shielded_pilot_flies(
+    turn_steps: int, turn_room: float | None
+) -> None:
     """``ExploreEnv(shield_margin=m)`` filters inside ``step`` what ``ShieldedPilot`` filters
     before it: the same random actions give the same flight, step for step."""
     margin = 0.1
     outside = ExploreEnv(scene="tiny", observations="O4")
     inside = ExploreEnv(
-        scene="tiny", observations="O4", shield_margin=margin, shield_turn_steps=turn_steps
+        scene="tiny",
+        observations="O4",
+        shield_margin=margin,
+        shield_turn_steps=turn_steps,
+        shield_turn_room=turn_room,
     )
-    config = ShieldConfig(margin=margin, turn_steps=turn_steps)
+    config = ShieldConfig(margin=margin, turn_steps=turn_steps, turn_room=turn_room)
     pilot = ShieldedPilot(RandomPilot(4), FootprintShield(config))
     wanted_actions = RandomPilot(4)  # seed 4: the escape turns go on for more than one step
     obs, _ = outside.reset(seed=4)
@@ -195,3 +201,80 @@ def test_held_turn_gives_a_pilot_pushing_into_a_wall_the_escape() -> None:
     assert tuple(freed.filter(s, np.array(push[0], np.float32))) == (0.0, -1.0)
     with pytest.raises(ValueError, match="held_turn must be in"):
         FootprintShield(ShieldConfig(held_turn=1.0))
+
+
+def _beside_a_doorway(y: float) -> tuple[Sensors, FootprintGuard]:
+    """Sensors of a drone at ``(1.6, y)`` facing (+x) a wall with a 0.9 m doorway at
+    y = 1.6..2.5, on an otherwise free 5 x 4 m map, and the guard of a 0.1 m shield on it."""
+    spec = GridSpec((0.0, 0.0), (40, 50), 0.1)
+    states = np.full(spec.shape, CellState.FREE, np.uint8)
+    states[:, 30] = CellState.OCCUPIED  # cell centres at x = 3.05
+    states[16:25, 30] = CellState.FREE  # the doorway: free cells from y = 1.6 to 2.5
+    drone = DroneSpec()
+    hx, hy, _ = drone.half_size
+    none = np.zeros(0)
+    s = Sensors(states, spec, (1.6, y, 0.0), none, none, none, none, drone, 0.25)
+    return s, FootprintGuard(spec, (hx, hy), 0.1, 0.25, 1.0, 1.0)
+
+
+def _rooms(guard: FootprintGuard, s: Sensors, flown: list[tuple]) -> np.ndarray:
+    points = guard.nearby_obstacles(s.states, *s.pose[:2], window=5.0)
+    return guard.turning_rooms(points, np.array([pose[:2] for pose, _ in flown]))
+
+
+def test_turn_room_keeps_a_pilot_beside_a_doorway_out_of_a_trap() -> None:
+    """The trap of most shield-held failures: at test_C start 5 the policy alternates a slow
+    left arc and a right turn beside a doorway. Through the plain shield the drone creeps, one
+    slowed step at a time, up to the wall beside the jamb, where no turn in place, no straight
+    move and no escape is clear, and it stays there for good. With ``turn_room`` it keeps room
+    to turn in place all along and can still turn either way."""
+    s, guard = _beside_a_doorway(y=1.4)
+    s = replace(s, pose=(1.6, 1.4, 0.3))
+    alternating = [(0.24, 0.74), (0.05, -0.9)]  # the policy's actions at test_C start 5
+    plain = _fly_synthetic(
+        FootprintShield(ShieldConfig(margin=0.1, held_turn=0.15)), s, alternating, 100
+    )
+    end = plain[-1][0]
+    assert len({pose for pose, _ in plain[-20:]}) == 1 and _rooms(guard, s, plain).min() < 0.0
+    for move in ((0.0, 1.0), (0.0, -1.0), (0.0, 0.5), (0.0, -0.5), (0.5, 0.0)):
+        assert guard.filter(s.states, end, move) != move
+    assert guard.escape(s.states, end, 4, shorter=True) is None
+
+    config = ShieldConfig(margin=0.1, held_turn=0.15, turn_room=0.1)
+    roomy = _fly_synthetic(FootprintShield(config), s, alternating, 100)
+    end = roomy[-1][0]
+    assert _rooms(guard, s, roomy).min() > 0.0
+    assert len({pose for pose, _ in roomy[-20:]}) == 20
+    for move in ((0.0, 1.0), (0.0, -1.0)):
+        assert guard.filter(s.states, end, move) == move
+
+
+def test_turn_room_lets_the_drone_fly_straight_through_a_doorway() -> None:
+    """A 0.9 m doorway leaves less room to turn than the margin: the straight passage through
+    it is allowed all the same."""
+    s, guard = _beside_a_doorway(y=2.05)
+    flown = _fly_synthetic(FootprintShield(ShieldConfig(0.1, turn_room=0.1)), s, (1.0, 0.0), 12)
+    assert flown[-1][0][0] > 3.8 and abs(flown[-1][0][1] - 2.05) < 1e-9
+    assert _rooms(guard, s, flown).min() < 0.1  # below the margin inside the doorway
+
+
+def test_turn_room_slows_a_move_that_would_cramp_the_turning_circle_but_not_a_turn() -> None:
+    """A move forward that would end with less room to turn than ``turn_room`` is slowed to keep
+    it; a turn in place, which keeps the centre where it is, passes."""
+    s, guard = _beside_a_doorway(y=1.0)  # facing the wall 0.6 m below the doorway
+    points = guard.nearby_obstacles(s.states, 1.6, 1.0)
+    circle = np.hypot(*guard.half_size) + 0.1 / np.sqrt(2.0)  # turning circle + cell radius
+    near = replace(s, pose=(3.05 - circle - 0.15, 1.0, 0.0))  # 0.15 m of room to turn
+    go, turn = np.array([0.4, 0.0], np.float32), np.array([0.0, 1.0], np.float32)
+    assert tuple(FootprintShield(ShieldConfig(margin=0.1)).filter(near, go)) == (0.4, 0.0)
+    shield = FootprintShield(ShieldConfig(margin=0.1, turn_room=0.1))
+    slowed = tuple(float(v) for v in shield.filter(near, go))
+    assert 0.0 < slowed[0] < 0.4 and slowed[1] == 0.0
+    end = guard.step_end(near.pose, slowed)
+    assert guard.turning_rooms(points, np.array([end[:2]]))[0] >= 0.1 - 1e-6
+    assert np.array_equal(shield.filter(near, turn), turn)
+
+
+def test_turn_room_must_not_be_negative() -> None:
+    with pytest.raises(ValueError, match="turn_room must be >= 0"):
+        ShieldConfig(margin=0.1, turn_room=-0.01)

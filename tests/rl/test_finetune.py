@@ -90,7 +90,7 @@ def test_a_shielded_run_flies_through_the_shield_and_logs_how_often(tmp_path: Pa
     shield none does, and curves.csv says which share of steps the shield changed."""
     flags = {"steps": 480, "log_freq": 240, "save_freq": 480, "eval.freq": 0}
     out = tmp_path / "run"
-    shield = {"env.shield_margin": 0.1, "env.shield_turn_steps": 12}
+    shield = {"env.shield_margin": 0.1, "env.shield_turn_steps": 12, "env.shield_turn_room": 0.05}
     assert cli.main(_args(out, **flags, **shield)) == 0
     rows = _rows(out / "curves.csv")
     assert [int(r["episodes"]) for r in rows] == [4, 4]  # all four last their 15 s
@@ -98,6 +98,7 @@ def test_a_shielded_run_flies_through_the_shield_and_logs_how_often(tmp_path: Pa
     assert all(0.0 < float(r["shield_rate"]) <= 1.0 for r in rows)
     saved = json.loads((last_checkpoint(out) / "pretrained_model/train_config.json").read_text())
     assert (saved["env"]["shield_margin"], saved["env"]["shield_turn_steps"]) == (0.1, 12)
+    assert saved["env"]["shield_turn_room"] == 0.05
     bare = tmp_path / "bare"
     assert cli.main(_args(bare, **flags)) == 0
     bare_rows = _rows(bare / "curves.csv")
@@ -237,6 +238,8 @@ def test_bad_invocations_are_refused_with_a_reason(tmp_path: Path, capsys) -> No
     assert cli.main(["--from-scratch=true", "--env.shield_turn_steps=12"]) == 2
     assert "give --env.shield_margin too" in capsys.readouterr().err
     assert cli.main(["--from-scratch=true", "--env.shield_held_turn=0.15"]) == 2
+    assert "give --env.shield_margin too" in capsys.readouterr().err
+    assert cli.main(["--from-scratch=true", "--env.shield_turn_room=0.05"]) == 2
     assert "give --env.shield_margin too" in capsys.readouterr().err
 
 

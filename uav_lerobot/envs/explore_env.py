@@ -81,6 +81,8 @@ class ExploreEnv(gym.Env):
             up to this many steps until a straight move is accepted; 0, the default: one step).
         shield_held_turn: the shield's ``held_turn`` (a vetoed action left turning no faster
             than this counts as held, so the escape is tried; 0, the default: no turn at all).
+        shield_turn_room: the shield's ``turn_room`` (m: moves forward keep that much room to
+            turn in place, except on a clear straight passage; None, the default: off).
         render_mode: ``"rgb_array"`` for :meth:`render`.
         seed: seeds the env's random generator (like ``reset(seed=...)`` on the first reset).
     """
@@ -101,6 +103,7 @@ class ExploreEnv(gym.Env):
         shield_margin: float | None = None,
         shield_turn_steps: int = 0,
         shield_held_turn: float = 0.0,
+        shield_turn_room: float | None = None,
         render_mode: str | None = None,
         seed: int | None = None,
     ) -> None:
@@ -134,6 +137,7 @@ class ExploreEnv(gym.Env):
                     margin=float(shield_margin),
                     turn_steps=int(shield_turn_steps),
                     held_turn=float(shield_held_turn),
+                    turn_room=None if shield_turn_room is None else float(shield_turn_room),
                 )
             )
         )

@@ -61,13 +61,16 @@ class RandomPilot(ScriptedPilot):
 def shield_label(shield: ShieldConfig) -> str:
     """The label suffix of a policy flown through ``shield``: ``+shield``, or
     ``+shield_m<margin>`` when the margin is not the default, then ``_turn<steps>`` when
-    ``turn_steps`` is set and ``_held<turn>`` when ``held_turn`` is."""
+    ``turn_steps`` is set, ``_held<turn>`` when ``held_turn`` is and ``_room<m>`` when
+    ``turn_room`` is."""
     default = shield.margin == ShieldConfig.margin
     suffix = "+shield" if default else f"+shield_m{shield.margin:g}"
     if shield.turn_steps:
         suffix += f"_turn{shield.turn_steps}"
     if shield.held_turn:
         suffix += f"_held{shield.held_turn:g}"
+    if shield.turn_room is not None:
+        suffix += f"_room{shield.turn_room:g}"
     return suffix
 
 

@@ -15,7 +15,7 @@ Actions are normalised like a policy's: forward in [0, 1] (of the max speed), ya
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import cv2
@@ -26,6 +26,10 @@ from uav_lerobot.mapping.grid import GridSpec
 from uav_lerobot.sim.controllers import unicycle_arc, wrap_angle
 
 _OCCUPIED, _UNKNOWN = int(CellState.OCCUPIED), int(CellState.UNKNOWN)
+
+#: A further test an action must pass in :meth:`FootprintGuard.filter` and
+#: :meth:`FootprintGuard.escape` (e.g. the shield's room to turn), besides keeping its gap.
+ActionTest = Callable[[tuple[float, float]], bool]
 
 
 #: Moves tried by :meth:`FootprintGuard.escape`: slow arcs, straight lines, turns in place.
@@ -162,11 +166,14 @@ class FootprintGuard:
         self.known_free = np.zeros(spec.shape, dtype=bool)
         self._cell_radius = spec.resolution / math.sqrt(2.0)
 
-    def nearby_obstacles(self, states: np.ndarray, x: float, y: float) -> np.ndarray:
-        """``(k, 2)`` world centres of the obstacle cells within the window around ``(x, y)``:
-        OCCUPIED cells, and UNKNOWN cells outside :attr:`known_free` (the drone never turns
-        into space it has not seen)."""
-        spec, r = self.spec, self._radius
+    def nearby_obstacles(
+        self, states: np.ndarray, x: float, y: float, window: float | None = None
+    ) -> np.ndarray:
+        """``(k, 2)`` world centres of the obstacle cells within the window around ``(x, y)``
+        (the guard's, or ``window`` m): OCCUPIED cells, and UNKNOWN cells outside
+        :attr:`known_free` (the drone never turns into space it has not seen)."""
+        spec = self.spec
+        r = self._radius if window is None else math.ceil(window / spec.resolution)
         iy, ix = spec.world_to_cell(x, y)
         iy, ix = int(iy), int(ix)
         rows = slice(max(iy - r, 0), iy + r + 1)
@@ -200,6 +207,23 @@ class FootprintGuard:
         signed = outside + np.minimum(np.maximum(ex, ey), 0.0)
         return signed.min(axis=1) - self._cell_radius
 
+    def turning_rooms(self, points: np.ndarray, centres: np.ndarray) -> np.ndarray:
+        """Conservative gap (m) between the disk the footprint sweeps turning in place (its
+        bounding circle) at each of ``centres`` ``(n, 2)`` and the cells at ``points``: where it
+        is >= 0 the drone can turn to any heading without touching them."""
+        centres = np.asarray(centres, dtype=np.float64).reshape(-1, 2)
+        if points.shape[0] == 0:
+            return np.full(len(centres), math.inf)
+        d = np.hypot(points[None, :, 0] - centres[:, 0:1], points[None, :, 1] - centres[:, 1:2])
+        return d.min(axis=1) - math.hypot(*self.half_size) - self._cell_radius
+
+    def step_end(
+        self, pose: tuple[float, float, float], action: tuple[float, float]
+    ) -> tuple[float, float, float]:
+        """The pose one policy step of ``action`` leads to from ``pose``."""
+        v = action[0] * self.max_forward_speed
+        return unicycle_arc(*pose, v, action[1] * self.max_yaw_rate, self.dt)
+
     def step_clearance(
         self, points: np.ndarray, pose: tuple[float, float, float], action: tuple[float, float]
     ) -> float:
@@ -227,6 +251,7 @@ class FootprintGuard:
         pose: tuple[float, float, float],
         horizon: int = 4,
         shorter: bool = False,
+        allowed: ActionTest | None = None,
     ) -> tuple[float, float] | None:
         """For when :meth:`filter` holds the drone still (typically no room to turn): the
         slow move that, held for ``horizon`` steps, ends with its centre farthest from the
@@ -234,7 +259,8 @@ class FootprintGuard:
         squeeze past a corner. Turning in place only if no move forward is possible; None if
         every move touches something. With ``shorter``, when no move stays clear that long, the
         best one over half as many steps, and so on down to one step (all from one pass over
-        the obstacles: a shorter horizon's arcs are the first poses of the longer ones)."""
+        the obstacles: a shorter horizon's arcs are the first poses of the longer ones). Moves
+        that fail ``allowed`` are never taken."""
         x, y, yaw = pose
         points = self.nearby_obstacles(states, x, y)
         times = [k * self.dt / 2 for k in range(1, 2 * horizon + 1)]
@@ -249,7 +275,8 @@ class FootprintGuard:
         )
         gaps = self.clearances(points, arcs.reshape(-1, 3)).reshape(len(_ESCAPES), -1)
         while horizon >= 1:
-            move = self._best_escape(points, arcs[:, 2 * horizon - 1, :2], gaps[:, : 2 * horizon])
+            ends = arcs[:, 2 * horizon - 1, :2]
+            move = self._best_escape(points, ends, gaps[:, : 2 * horizon], allowed)
             if move is not None or not shorter:
                 return move
             horizon //= 2
@@ -257,10 +284,10 @@ class FootprintGuard:
 
     @staticmethod
     def _best_escape(
-        points: np.ndarray, ends: np.ndarray, gaps: np.ndarray
+        points: np.ndarray, ends: np.ndarray, gaps: np.ndarray, allowed: ActionTest | None
     ) -> tuple[float, float] | None:
-        """The :meth:`escape` move among :data:`_ESCAPES`, given each one's end point
-        ``(m, 2)`` and its gaps along the way ``(m, n)``."""
+        """The :meth:`escape` move among :data:`_ESCAPES` that ``allowed`` accepts, given each
+        one's end point ``(m, 2)`` and its gaps along the way ``(m, n)``."""
         if points.shape[0] == 0:
             rooms = np.full(len(ends), math.inf)
         else:
@@ -272,19 +299,24 @@ class FootprintGuard:
             if gap.min() < 0.0:
                 continue
             score = (float(forward > 0.0), float(room) if forward > 0.0 else float(gap[-1]))
-            if score > best_score:
+            if score > best_score and (allowed is None or allowed((forward, turn))):
                 best, best_score = (forward, turn), score
         return best
 
     def filter(
-        self, states: np.ndarray, pose: tuple[float, float, float], action: tuple[float, float]
+        self,
+        states: np.ndarray,
+        pose: tuple[float, float, float],
+        action: tuple[float, float],
+        allowed: ActionTest | None = None,
     ) -> tuple[float, float]:
         """``action`` if it is safe, else the first safe fallback: slower, then without the
         turn, then still (which never gets closer). One pass over the obstacles scores the
-        current pose and every fallback's midpoint and end."""
+        current pose and every fallback's midpoint and end. With ``allowed``, a candidate must
+        pass it too (standing still always does)."""
         x, y, yaw = pose
         points = self.nearby_obstacles(states, x, y)
-        if points.shape[0] == 0:
+        if points.shape[0] == 0 and allowed is None:
             return action
         forward, turn = action
         candidates = (
@@ -306,6 +338,6 @@ class FootprintGuard:
         needed = min(self.margin, float(gaps[0])) - 1e-6
         steps = gaps[1:].reshape(len(candidates), 2).min(axis=1)
         for cand, gap in zip(candidates, steps, strict=True):
-            if gap >= needed:
+            if gap >= needed and (allowed is None or allowed(cand)):
                 return cand
         return (0.0, 0.0)

@@ -59,6 +59,9 @@ class EnvSection:
     # The shield's held_turn: a vetoed action left turning no faster than this counts as held,
     # so the escape is tried (0: no turn at all; only with --env.shield_margin).
     shield_held_turn: float = 0.0
+    # The shield's turn_room (m): moves forward keep that much room to turn in place, except
+    # on a clear straight passage such as a doorway (unset: off; only with --env.shield_margin).
+    shield_turn_room: float | None = None
     # Parallel envs of the batched vector env.
     num_envs: int = 8
     # Worker processes besides this one (1 uses both cores of a 2-core machine).
@@ -211,15 +214,18 @@ class FinetuneConfig:
             ShieldConfig.margin if margin is None else margin,
             self.env.shield_turn_steps,
             self.env.shield_held_turn,
+            self.env.shield_turn_room,
         )
         if self.env.shield_weight < 0:
             raise ValueError(f"--env.shield_weight must be >= 0, got {self.env.shield_weight}")
         if self.env.shield_margin is None and (
-            self.env.shield_turn_steps or self.env.shield_held_turn
+            self.env.shield_turn_steps
+            or self.env.shield_held_turn
+            or self.env.shield_turn_room is not None
         ):
             raise ValueError(
-                "--env.shield_turn_steps and --env.shield_held_turn apply to the shield: "
-                "give --env.shield_margin too"
+                "--env.shield_turn_steps, --env.shield_held_turn and --env.shield_turn_room "
+                "apply to the shield: give --env.shield_margin too"
             )
         if self.eval.freq:
             self._check_eval_scenes()

@@ -111,6 +111,7 @@ def _flight_kwargs(cfg: FinetuneConfig) -> dict[str, Any]:
         "shield_margin": cfg.env.shield_margin,
         "shield_turn_steps": cfg.env.shield_turn_steps,
         "shield_held_turn": cfg.env.shield_held_turn,
+        "shield_turn_room": cfg.env.shield_turn_room,
         "reward_weights": {"shield": cfg.env.shield_weight},
     }
 
