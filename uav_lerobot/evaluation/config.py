@@ -80,10 +80,10 @@ class EvalConfig:
     # yaw-rate fraction) counts as held, so the escape is tried (0: no turn at all); labels
     # get "_held<turn>". Frees a policy that pushes into a wall with a small turn.
     shield_held_turn: float = ShieldConfig.held_turn
-    # Keep this much room (m) to turn in place: refuse moves forward that
-    # end with the body's bounding circle closer to the map, except on a clear straight passage
-    # such as a doorway; labels get "_room<m>" (unset: off). Keeps the drone out of poses that
-    # no action frees.
+    # Keep this much room (m) to turn in place: refuse moves forward that end with the body's
+    # bounding circle closer to the map, except on a clear straight passage such as a doorway;
+    # labels get "_room<m>" (unset: off; 0, the circle off the map, gives the README's best
+    # result). Keeps the drone out of poses that no action frees.
     shield_turn_room: float | None = ShieldConfig.turn_room
     # Draw every checkpoint policy's action from its distribution (seeded per episode) instead
     # of taking the deterministic one; labels get "+sampled". The baselines are unchanged.
@@ -173,14 +173,15 @@ def plan_evaluation(cfg: EvalConfig) -> EvalPlan:
     shield = shield_from_flags(
         "", cfg.shield_margin, cfg.shield_turn_steps, cfg.shield_held_turn, cfg.shield_turn_room
     )
-    if cfg.shield_margin != ShieldConfig.margin and not cfg.shield:
-        raise ValueError("--shield_margin applies to the shield: give --shield=true too")
-    if cfg.shield_turn_steps and not cfg.shield:
-        raise ValueError("--shield_turn_steps applies to the shield: give --shield=true too")
-    if cfg.shield_held_turn and not cfg.shield:
-        raise ValueError("--shield_held_turn applies to the shield: give --shield=true too")
-    if cfg.shield_turn_room is not None and not cfg.shield:
-        raise ValueError("--shield_turn_room applies to the shield: give --shield=true too")
+    shield_flags_given = {
+        "--shield_margin": cfg.shield_margin != ShieldConfig.margin,
+        "--shield_turn_steps": bool(cfg.shield_turn_steps),
+        "--shield_held_turn": bool(cfg.shield_held_turn),
+        "--shield_turn_room": cfg.shield_turn_room is not None,
+    }
+    for flag, given in shield_flags_given.items():
+        if given and not cfg.shield:
+            raise ValueError(f"{flag} applies to the shield: give --shield=true too")
     names = comma_list(cfg.policy.name)
     paths = comma_list(cfg.policy.path)
     policies = resolve_policies(
