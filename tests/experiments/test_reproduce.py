@@ -67,6 +67,30 @@ def test_a_bc_run_cut_off_resumes_from_its_last_checkpoint_or_starts_again(
     assert commands == []  # finished: cached
 
 
+def test_the_shielded_stage_on_the_full_preset_runs_the_readmes_best_evaluation(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    commands: list[list[str]] = []
+    monkeypatch.setattr(reproduce, "run", lambda cmd, log: commands.append([str(c) for c in cmd]))
+    Reproduction(ReproduceConfig(output_dir=tmp_path, preset="full")).shielded()
+    evals = {
+        Path(c[-1].removeprefix("--output_dir=")).name: c[1:]
+        for c in commands
+        if Path(c[0]).name == "uav-eval"
+    }
+    bc_sac = tmp_path / "shielded/bc_sac/run/checkpoints/last/pretrained_model"
+    best = evals["eval_bc_sac_turn_room"]
+    shield = ["--shield=true", "--shield-margin=0.1", "--shield-turn-steps=12"]
+    shield += ["--shield-held-turn=0.15", "--shield-turn-room=0.0"]
+    assert best[: 1 + len(shield)] == [f"--policy.path={bc_sac}", *shield]
+    assert "--scenes=test_A,test_B,test_C" in best and "--time_limit_s=1500.0" in best
+    assert not any(flag.startswith("--starts") for flag in best)  # every start: 60 per scene
+    bc = tmp_path / "shielded/bc/train/checkpoints/last/pretrained_model"
+    assert evals["eval_bc_turn_room"][: 1 + len(shield)] == [f"--policy.path={bc}", *shield]
+    readme = (Path(__file__).parents[2] / "README.md").read_text()
+    assert "reproduce.py --preset=full --stages=shielded" in readme
+
+
 def test_bad_options_are_refused() -> None:
     with pytest.raises(ValueError, match="preset"):
         ReproduceConfig(preset="huge")
@@ -105,6 +129,9 @@ def test_quick_reproduction_runs_every_stage_then_skips_them(tmp_path: Path, cap
     rows = ("| BC (window pilot, L2) | tiny |", "| SAC | tiny |", "| BC+SAC | tiny |")
     turning = ("| BC, turning shield | tiny |", "| BC+SAC, turning shield | tiny |")
     turning += tuple(f"| {p}, turning + held-turn shield | tiny |" for p in ("BC", "BC+SAC"))
+    turning += tuple(
+        f"| {p}, turning + held-turn + turn-room shield | tiny |" for p in ("BC", "BC+SAC")
+    )
     for row in (*rows, "| BC+SAC, sampled actions | tiny |", *turning):
         assert row in shielded, row
     pngs = ("ablation", "trajectories", "rl", "shielded")
@@ -144,9 +171,12 @@ def _check_shielded_recipe(out: Path) -> None:
     assert scratch["offline"]["repo_id"] is None and scratch["steps"] == sac["steps"]
     evals = ("eval_bc", "eval_bc_sac", "eval_sac", "eval_bc_sac_sampled")
     turning = ("eval_bc_turn", "eval_bc_sac_turn", "eval_bc_turn_held", "eval_bc_sac_turn_held")
-    for name in (*evals, *turning):
+    room = ("eval_bc_turn_room", "eval_bc_sac_turn_room")
+    for name in (*evals, *turning, *room):
         config = json.loads((out / name / "results.json").read_text())["config"]
         assert (config["shield"], config["shield_margin"]) == (True, 0.1)
         assert config["sample_actions"] == name.endswith("sampled")
-        assert config["shield_turn_steps"] == (12 if name in turning else 0)
-        assert config["shield_held_turn"] == (0.15 if name.endswith("held") else 0.0)
+        assert config["shield_turn_steps"] == (12 if name in turning + room else 0)
+        held = name.endswith("held") or name in room
+        assert config["shield_held_turn"] == (0.15 if held else 0.0)
+        assert config["shield_turn_room"] == (0.0 if name in room else None)

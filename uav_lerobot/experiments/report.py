@@ -213,6 +213,10 @@ def write_report(
             "BC, turning + held-turn shield": out / "shielded/eval_bc_turn_held/results.json",
             "BC+SAC, turning + held-turn shield": out
             / "shielded/eval_bc_sac_turn_held/results.json",
+            "BC, turning + held-turn + turn-room shield": out
+            / "shielded/eval_bc_turn_room/results.json",
+            "BC+SAC, turning + held-turn + turn-room shield": out
+            / "shielded/eval_bc_sac_turn_room/results.json",
         },
         {"SAC": "SAC, continuous", "BC+SAC": "BC + SAC, continuous"},
     )

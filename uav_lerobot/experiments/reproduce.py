@@ -15,7 +15,8 @@ outputs exist, so an interrupted run continues where it stopped):
   L2 BC on them, then BC+SAC through the 0.1 m footprint shield with those demonstrations mixed
   into every batch and a BC term, and SAC from scratch in the same shielded envs at equal env
   steps; the BC start, BC+SAC (also on sampled actions) and SAC evaluated through the same
-  shield, and the BC start and BC+SAC again through it with ``--shield-turn-steps``;
+  shield, and the BC start and BC+SAC again through it with ``--shield-turn-steps``, then
+  also ``--shield-held-turn``, then also ``--shield-turn-room`` (the README's best result);
 - ``report``: markdown tables next to the thesis's figures and bar charts, in ``OUTPUT/report``.
 
 Every step is the real CLI a user would type (printed before it runs). ``stage_times.json``
@@ -98,6 +99,7 @@ class ShieldedRecipe:
     lr: float = 3e-5
     turn_steps: int = 12  # the second set of evaluations: escape turns go on (--shield-turn-steps)
     held_turn: float = 0.15  # the third set: slow kept turns count as held (--shield-held-turn)
+    turn_room: float = 0.0  # the fourth set: moves keep room to turn in place (--shield-turn-room)
 
 
 @dataclass(frozen=True)
@@ -535,6 +537,11 @@ class Reproduction:
         held = [*turning, f"--shield-held-turn={r.held_turn}"]
         self.evaluate(out / "eval_bc_sac_turn_held", [f"--policy.path={bc_sac}", *held])
         self.evaluate(out / "eval_bc_turn_held", [f"--policy.path={bc}", *held])
+        # And through the shield that keeps room to turn in place (the README's best result): it
+        # refuses the creeps that end beside a door frame with no straight move left.
+        room = [*held, f"--shield-turn-room={r.turn_room}"]
+        self.evaluate(out / "eval_bc_sac_turn_room", [f"--policy.path={bc_sac}", *room])
+        self.evaluate(out / "eval_bc_turn_room", [f"--policy.path={bc}", *room])
         # The thesis's baseline in the same shielded envs, at equal env steps: SAC from scratch
         # with its own defaults (lr 3e-4, random prefill), no demonstrations.
         sac = self.finetune(
