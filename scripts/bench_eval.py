@@ -1,8 +1,9 @@
 """Wall time of a ``uav-eval`` baseline run on this machine (target: frontier, 3 test scenes x 60
 starts, in <= 10 minutes on 2 cores).
 
-Usage: ``python scripts/bench_eval.py [--policy frontier] [--starts 60] [--workers 2]
-[--scenes test_A,test_B,test_C] [--time-limit-s 1500] [--output-dir DIR]``
+Usage: ``python scripts/bench_eval.py [--policy frontier | --policy-path CHECKPOINT]
+[--starts 60] [--workers 2] [--scenes test_A,test_B,test_C] [--time-limit-s 1500]
+[--output-dir DIR]``
 
 Runs the evaluation exactly as ``uav-eval`` does (outputs into ``--output-dir``, default a
 temporary folder) and prints the wall time, the throughput and, for fewer starts than the
@@ -39,6 +40,9 @@ def main() -> None:
     """Run the benchmark and print its figures."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--policy", default="frontier", help="baseline(s): frontier, random")
+    parser.add_argument(
+        "--policy-path", default=None, help="a checkpoint instead (pretrained_model/)"
+    )
     parser.add_argument("--scenes", default="test_A,test_B,test_C")
     parser.add_argument("--starts", type=int, default=None, help="starts per scene (default all)")
     parser.add_argument("--workers", type=int, default=2)
@@ -48,7 +52,7 @@ def main() -> None:
 
     out = args.output_dir or tempfile.mkdtemp(prefix="bench_eval_")
     cfg = EvalConfig(
-        policy=PolicyArgs(name=args.policy),
+        policy=PolicyArgs(name=None if args.policy_path else args.policy, path=args.policy_path),
         scenes=args.scenes,
         starts=args.starts,
         workers=args.workers,
@@ -70,7 +74,8 @@ def main() -> None:
     every = sum(len(load_scene(s).evaluation_starts.poses()) for s in plan.scenes)
     full = every * len(plan.policies)
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs")
-    print(f"policy {args.policy} on {args.scenes}: {n} episodes on {args.workers} worker(s)")
+    policy = args.policy_path or args.policy
+    print(f"policy {policy} on {args.scenes}: {n} episodes on {args.workers} worker(s)")
     print(f"wall time: {run_s:.1f} s episodes + {total_s - run_s:.1f} s outputs = {total_s:.1f} s")
     idle_s = cpu_s / min(args.workers, os.cpu_count() or 1)
     print(f"CPU time: {cpu_s:.1f} s, i.e. {idle_s:.1f} s of wall time on idle cores")

@@ -171,6 +171,34 @@ def test_uav_eval_runs_a_checkpoint_policy(evaltest_checkpoint, tmp_path):
     assert (out / "visitation" / "uav_evaltest-evaltest__tiny.png").is_file()
 
 
+def test_a_checkpoint_flies_on_one_torch_thread_and_the_caller_keeps_its_own(
+    evaltest_checkpoint, tmp_path, monkeypatch
+):
+    import torch
+
+    from uav_lerobot.evaluation import runner
+    from uav_lerobot.evaluation.cli import main
+
+    seen: list[int] = []
+    run = runner.EpisodeWorker.run
+
+    def counting_run(self, job):
+        seen.append(torch.get_num_threads())
+        return run(self, job)
+
+    monkeypatch.setattr(runner.EpisodeWorker, "run", counting_run)
+    caller = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        args = ["--scenes=tiny", "--starts=2", "--time-limit-s=5", "--workers=1"]
+        args += ["--progress=false", f"--output-dir={tmp_path / 'eval'}"]
+        assert main([f"--policy.path={evaltest_checkpoint}", *args]) == 0
+        assert seen == [1, 1]  # in this process, one thread per episode step
+        assert torch.get_num_threads() == 2  # and given back afterwards
+    finally:
+        torch.set_num_threads(caller)
+
+
 def test_sampled_actions_are_seeded_per_episode_and_labelled(tmp_path, tiny_sac_network):
     import torch
 

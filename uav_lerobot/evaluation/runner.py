@@ -231,15 +231,26 @@ class EpisodeWorker:
 _WORKER: EpisodeWorker | None = None
 
 
+def _one_torch_thread(settings: RunSettings) -> int | None:
+    """Keep torch to one thread when a checkpoint runs (the policy is a small MLP queried
+    once per step: a second thread only syncs and competes with whatever runs beside it; on
+    1 worker, 1.2x faster alone and 2x beside a busy torch process, docs/evaluation.md). The
+    thread count it replaced, or None if no checkpoint runs."""
+    if not any(p.kind == "checkpoint" for p in settings.policies):
+        return None
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    return threads
+
+
 def _init_worker(settings: RunSettings) -> None:
     """Pool initializer: ignore Ctrl-C (the parent handles it), keep torch to one thread per
     worker when a checkpoint runs, and build this worker's state."""
     global _WORKER
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if any(p.kind == "checkpoint" for p in settings.policies):
-        import torch
-
-        torch.set_num_threads(1)
+    _one_torch_thread(settings)
     _WORKER = EpisodeWorker(settings)
 
 
@@ -253,10 +264,15 @@ def _outputs(
 ) -> Iterator[EpisodeOutput]:
     if workers == 1:
         worker = EpisodeWorker(settings)
+        threads = _one_torch_thread(settings)
         try:
             yield from map(worker.run, jobs)
         finally:
             worker.close()
+            if threads is not None:
+                import torch
+
+                torch.set_num_threads(threads)
         return
     pool = mp.get_context("spawn").Pool(workers, initializer=_init_worker, initargs=(settings,))
     try:
