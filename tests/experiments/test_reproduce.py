@@ -89,6 +89,31 @@ def test_the_shielded_stage_on_the_full_preset_runs_the_readmes_best_evaluation(
     assert evals["eval_bc_turn_room"][: 1 + len(shield)] == [f"--policy.path={bc}", *shield]
     readme = (Path(__file__).parents[2] / "README.md").read_text()
     assert "reproduce.py --preset=full --stages=shielded" in readme
+    # The best evaluation runs first, right after the training it needs.
+    tools = [Path(c[0]).name for c in commands]
+    first_eval = tools.index("uav-eval")
+    assert tools[first_eval - 1] == "uav-finetune" and list(evals)[:2] == [
+        "eval_bc_sac_turn_room",
+        "eval_bc_turn_room",
+    ]
+
+
+@pytest.mark.parametrize("seed", [None, 7])
+def test_a_training_seed_reaches_every_training_run_and_only_those(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, seed: int | None
+) -> None:
+    commands: list[list[str]] = []
+    monkeypatch.setattr(reproduce, "run", lambda cmd, log: commands.append([str(c) for c in cmd]))
+    config = ReproduceConfig(output_dir=tmp_path, preset="quick", training_seed=seed)
+    Reproduction(config).shielded()
+    seeded = {Path(c[0]).name for c in commands if any(a.startswith("--seed=") for a in c)}
+    trainers = [c for c in commands if Path(c[0]).name in ("lerobot-train", "uav-finetune")]
+    assert len(trainers) == 3  # BC, BC + SAC, SAC from scratch
+    if seed is None:
+        assert seeded == set()  # the tools' defaults: the published runs
+    else:
+        assert seeded == {"lerobot-train", "uav-finetune"}
+        assert all(f"--seed={seed}" in c for c in trainers)
 
 
 def test_bad_options_are_refused() -> None:

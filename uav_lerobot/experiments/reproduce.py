@@ -64,6 +64,10 @@ class ReproduceConfig:
     preset: str = "full"
     # Torch threads / eval workers (2 cores here).
     workers: int = 2
+    # Seed of every training run (lerobot-train --seed, uav-finetune --seed), for a second
+    # replicate in another --output_dir; unset: the tools' defaults (1000 and 0), which every
+    # published result used. The recorded data do not depend on it.
+    training_seed: int | None = None
 
     def __post_init__(self) -> None:
         if self.preset not in PRESETS:
@@ -331,6 +335,12 @@ class Reproduction:
         (the ablation's O4 run is the trajectory study's run at the same count)."""
         return self.out / "bc" / f"{observations}_n{trajectories:02d}"
 
+    @property
+    def seed_flags(self) -> list[str]:
+        """``--seed`` for the training tools when ``--training_seed`` is set."""
+        seed = self.cfg.training_seed
+        return [] if seed is None else [f"--seed={seed}"]
+
     def train_bc(self, observations: str, trajectories: int) -> Path:
         """``lerobot-train`` uav_bc on a trajectory subset; its ``pretrained_model/``."""
         episodes = self.trajectory_subset(trajectories)
@@ -365,6 +375,7 @@ class Reproduction:
             f"--log_freq={max(steps // 20, 1)}",
             f"--save_freq={max(steps // saves, 1)}",
             f"--output_dir={out / 'train'}",
+            *self.seed_flags,
         ]
         resume = [f"--config_path={last / 'train_config.json'}", "--resume=true"]
 
@@ -433,6 +444,7 @@ class Reproduction:
                     f"--threads={self.cfg.workers}",
                     "--progress=false",
                     f"--output_dir={out / 'run'}",
+                    *self.seed_flags,
                     *(["--resume=true"] if (out / "run/checkpoints/last").exists() else []),
                 ],
                 out / "log.txt",
@@ -521,27 +533,29 @@ class Reproduction:
             ],
         )
         shield = ["--shield=true", f"--shield-margin={r.shield_margin}"]
-        self.evaluate(out / "eval_bc_sac", [f"--policy.path={bc_sac}", *shield])
-        self.evaluate(out / "eval_bc", [f"--policy.path={bc}", *shield])
-        # The same BC+SAC policy on sampled actions: a deterministic memoryless policy that the
-        # shield holds against a wall sees the same state again and repeats itself.
-        sampled = [f"--policy.path={bc_sac}", *shield, "--sample-actions=true"]
-        self.evaluate(out / "eval_bc_sac_sampled", sampled)
-        # The same two policies through the shield whose escape turns go on until a straight move
-        # is accepted: memoryless, a policy that turns back into the corner sits there for good.
         turning = [*shield, f"--shield-turn-steps={r.turn_steps}"]
-        self.evaluate(out / "eval_bc_sac_turn", [f"--policy.path={bc_sac}", *turning])
-        self.evaluate(out / "eval_bc_turn", [f"--policy.path={bc}", *turning])
-        # And through the shield that also tries its escape when the guard leaves only a slow
-        # turn: a policy pushing into a wall with a small turn of alternating sign rocks there.
         held = [*turning, f"--shield-held-turn={r.held_turn}"]
-        self.evaluate(out / "eval_bc_sac_turn_held", [f"--policy.path={bc_sac}", *held])
-        self.evaluate(out / "eval_bc_turn_held", [f"--policy.path={bc}", *held])
-        # And through the shield that keeps room to turn in place (the README's best result): it
-        # refuses the creeps that end beside a door frame with no straight move left.
         room = [*held, f"--shield-turn-room={r.turn_room}"]
+        # The README's best result first, so that a run cut off after it has it: the shield
+        # that also keeps room to turn in place, refusing the creeps that end beside a door
+        # frame with no straight move left.
         self.evaluate(out / "eval_bc_sac_turn_room", [f"--policy.path={bc_sac}", *room])
         self.evaluate(out / "eval_bc_turn_room", [f"--policy.path={bc}", *room])
+        # How it got there: the memoryless shield,
+        self.evaluate(out / "eval_bc_sac", [f"--policy.path={bc_sac}", *shield])
+        self.evaluate(out / "eval_bc", [f"--policy.path={bc}", *shield])
+        # the same BC+SAC policy on sampled actions (a deterministic memoryless policy that the
+        # shield holds against a wall sees the same state again and repeats itself),
+        sampled = [f"--policy.path={bc_sac}", *shield, "--sample-actions=true"]
+        self.evaluate(out / "eval_bc_sac_sampled", sampled)
+        # the shield whose escape turns go on until a straight move is accepted (memoryless, a
+        # policy that turns back into the corner sits there for good),
+        self.evaluate(out / "eval_bc_sac_turn", [f"--policy.path={bc_sac}", *turning])
+        self.evaluate(out / "eval_bc_turn", [f"--policy.path={bc}", *turning])
+        # and the one that also tries its escape when the guard leaves only a slow turn (a
+        # policy pushing into a wall with a small turn of alternating sign rocks there).
+        self.evaluate(out / "eval_bc_sac_turn_held", [f"--policy.path={bc_sac}", *held])
+        self.evaluate(out / "eval_bc_turn_held", [f"--policy.path={bc}", *held])
         # The thesis's baseline in the same shielded envs, at equal env steps: SAC from scratch
         # with its own defaults (lr 3e-4, random prefill), no demonstrations.
         sac = self.finetune(
