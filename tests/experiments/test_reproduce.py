@@ -116,6 +116,18 @@ def test_a_training_seed_reaches_every_training_run_and_only_those(
         assert all(f"--seed={seed}" in c for c in trainers)
 
 
+def test_a_recipe_file_is_found_when_run_from_outside_the_checkout(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    commands: list[list[str]] = []
+    monkeypatch.setattr(reproduce, "run", lambda cmd, log: commands.append([str(c) for c in cmd]))
+    monkeypatch.chdir(tmp_path)
+    repro = Reproduction(ReproduceConfig(output_dir=tmp_path / "out", preset="laptop"))
+    repro.record_and_augment("datasets/thesis_window.yaml", tmp_path / "d/w", tmp_path / "d/a")
+    recipe = Path(commands[0][1].removeprefix("--recipe="))
+    assert recipe == reproduce.REPO / "datasets/thesis_window.yaml" and recipe.is_file()
+
+
 def test_bad_options_are_refused() -> None:
     with pytest.raises(ValueError, match="preset"):
         ReproduceConfig(preset="huge")

@@ -42,6 +42,8 @@ from uav_lerobot.data.features import DEPTH_KEY, SEMANTIC_KEY
 from uav_lerobot.data.provenance import read_sidecar
 
 BIN = Path(sys.executable).parent
+#: The checkout whose ``datasets/`` holds the presets' recipe files.
+REPO = Path(__file__).resolve().parents[2]
 STAGES = ("data", "ablation", "trajectories", "rl", "shielded", "report")
 ROUND_SEP = ","
 
@@ -275,6 +277,8 @@ class Reproduction:
             d.mkdir(parents=True, exist_ok=True)
             (d / "recipe.yaml").write_text(yaml.safe_dump(recipe, sort_keys=False))
             recipe = str(d / "recipe.yaml")
+        elif not Path(recipe).is_absolute() and not Path(recipe).exists():
+            recipe = str(REPO / recipe)  # run from outside the checkout
         cached(
             d / ".recorded",
             lambda: run(
