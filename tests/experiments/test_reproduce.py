@@ -123,7 +123,7 @@ def test_a_recipe_file_is_found_when_run_from_outside_the_checkout(
     monkeypatch.setattr(reproduce, "run", lambda cmd, log: commands.append([str(c) for c in cmd]))
     monkeypatch.chdir(tmp_path)
     repro = Reproduction(ReproduceConfig(output_dir=tmp_path / "out", preset="laptop"))
-    repro.record_and_augment("datasets/thesis_window.yaml", tmp_path / "d/w", tmp_path / "d/a")
+    repro.record_and_augment(repro.preset.shielded.recipe, tmp_path / "d/w", tmp_path / "d/a")
     recipe = Path(commands[0][1].removeprefix("--recipe="))
     assert recipe == reproduce.REPO / "datasets/thesis_window.yaml" and recipe.is_file()
 

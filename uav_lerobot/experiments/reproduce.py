@@ -42,7 +42,8 @@ from uav_lerobot.data.features import DEPTH_KEY, SEMANTIC_KEY
 from uav_lerobot.data.provenance import read_sidecar
 
 BIN = Path(sys.executable).parent
-#: The checkout whose ``datasets/`` holds the presets' recipe files.
+#: The checkout whose ``datasets/`` holds the presets' recipe files (found from any working
+#: directory).
 REPO = Path(__file__).resolve().parents[2]
 STAGES = ("data", "ablation", "trajectories", "rl", "shielded", "report")
 ROUND_SEP = ","
@@ -131,7 +132,7 @@ class Preset:
 
 
 _FULL = Preset(
-    recipe="datasets/thesis_expert.yaml",
+    recipe=str(REPO / "datasets/thesis_expert.yaml"),
     bc_steps=2000,
     bc_batch=200,
     observation_sets=("O1", "O2", "O3", "O4", "O5", "O6"),
@@ -147,7 +148,7 @@ _FULL = Preset(
     noise_copies=1,
     heldout_scene="gen:101",
     shielded=ShieldedRecipe(
-        recipe="datasets/thesis_window.yaml",
+        recipe=str(REPO / "datasets/thesis_window.yaml"),
         bc_steps=12_000,
         rl_steps=300_000,
         rl_prefill=10_000,
@@ -277,8 +278,6 @@ class Reproduction:
             d.mkdir(parents=True, exist_ok=True)
             (d / "recipe.yaml").write_text(yaml.safe_dump(recipe, sort_keys=False))
             recipe = str(d / "recipe.yaml")
-        elif not Path(recipe).is_absolute() and not Path(recipe).exists():
-            recipe = str(REPO / recipe)  # run from outside the checkout
         cached(
             d / ".recorded",
             lambda: run(
