@@ -115,6 +115,51 @@ def _episode_row(r: EpisodeRecord) -> dict[str, Any]:
     }
 
 
+def write_episodes_csv(records: Sequence[EpisodeRecord], path: Path) -> None:
+    """Write ``episodes.csv``: one row per episode, the start pose and coverage-at times as
+    columns (``start_x``, ``coverage_at_300s``, ...)."""
+    _write_csv(path, [_episode_row(r) for r in records])
+
+
+def _optional_int(text: str) -> int | None:
+    return int(text) if text else None
+
+
+def _record_from_row(row: dict[str, str]) -> EpisodeRecord:
+    prefix, suffix = "coverage_at_", "s"
+    coverage_at = {
+        float(k[len(prefix) : -len(suffix)]): float(v)
+        for k, v in row.items()
+        if k.startswith(prefix) and k.endswith(suffix)
+    }
+    return EpisodeRecord(
+        policy=row["policy"],
+        scene=row["scene"],
+        start_index=int(row["start_index"]),
+        start_pose=(float(row["start_x"]), float(row["start_y"]), float(row["start_yaw"])),
+        seed=int(row["seed"]),
+        coverage=float(row["coverage"]),
+        time_s=float(row["time_s"]),
+        collided=row["collided"] == "True",
+        success=row["success"] == "True",
+        steps=int(row["steps"]),
+        episode_return=float(row["return"]),
+        rooms_entered=int(row["rooms_entered"]),
+        termination=row["termination"],
+        coverage_at=coverage_at,
+        auc=float(row["auc"]),
+        shield_interventions=_optional_int(row.get("shield_interventions", "")),
+        stalled_s=float(row.get("stalled_s") or 0.0),
+    )
+
+
+def read_episodes_csv(path: str | Path) -> list[EpisodeRecord]:
+    """The episodes of an ``episodes.csv`` written by ``uav-eval``, in file order (the inverse
+    of :func:`write_episodes_csv`)."""
+    with Path(path).open(newline="") as f:
+        return [_record_from_row(row) for row in csv.DictReader(f)]
+
+
 def _pm(mean: float, std: float) -> str:
     return f"{mean:.1f} ± {std:.1f}"
 
@@ -190,6 +235,6 @@ def write_reports(result: EvaluationResult, output_dir: Path) -> list[Path]:
         paths[1],
         [_csv_row(p, scene, s) for p, groups in summaries.items() for scene, s in groups.items()],
     )
-    _write_csv(paths[2], [_episode_row(r) for r in result.records])
+    write_episodes_csv(result.records, paths[2])
     paths[3].write_text(markdown_report(result))
     return paths
