@@ -159,7 +159,7 @@ def test_the_markdown_names_both_sides_and_every_scene() -> None:
         compare_paired(pair_runs([base], [other])),
     )
     assert "| bc | 2 | 50.0 % (1/2)" in text and "| bc+sac | 2 | 100.0 % (2/2)" in text
-    assert "success % (A / B)" in text and "| +1 | −0 | 0 |" in text
+    assert "success % (A / B)" in text and "| +1 (B 1) | −0 | 0 |" in text
 
 
 def _compare(*args: str) -> subprocess.CompletedProcess[str]:

@@ -180,7 +180,7 @@ def _by_scene(summary: RunSummary, value: str) -> str:
 def _counts(per_scene: dict[str, int], scenes: Sequence[str]) -> str:
     total = sum(per_scene.values())
     parts = [f"{s} {per_scene[s]}" for s in scenes if per_scene.get(s)]
-    return f"{total}" + (f" ({', '.join(parts)})" if len(parts) > 1 else "")
+    return f"{total}" + (f" ({', '.join(parts)})" if parts and len(scenes) > 1 else "")
 
 
 def markdown_comparison(base: RunSummary, other: RunSummary, paired: PairedComparison) -> str:
