@@ -10,7 +10,7 @@ its i-th run is paired with the other side's i-th run.
 from __future__ import annotations
 
 import statistics
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -18,10 +18,16 @@ from uav_lerobot.evaluation.metrics import (
     EpisodeRecord,
     GroupSummary,
     MeanStat,
+    format_time,
     mean_stat,
     summarize,
 )
-from uav_lerobot.evaluation.report import EPISODES_CSV, read_episodes_csv
+from uav_lerobot.evaluation.report import (
+    EPISODES_CSV,
+    coverage_at_column,
+    coverage_at_time,
+    read_episodes_csv,
+)
 
 #: Metrics compared by default: final coverage, coverage-time AUC, coverage at 300 s (%).
 DEFAULT_METRICS: tuple[str, ...] = ("coverage", "auc", "coverage_at_300s")
@@ -81,10 +87,12 @@ def metric_value(record: EpisodeRecord, metric: str) -> float:
         return record.episode_return
     if metric in ("coverage", "auc", "time_s"):
         return float(getattr(record, metric))
-    if metric.startswith("coverage_at_") and metric.endswith("s"):
-        t = float(metric[len("coverage_at_") : -1])
+    t = coverage_at_time(metric)
+    if t is not None:
         if t not in record.coverage_at:
-            known = ", ".join(f"coverage_at_{k:g}s" for k in sorted(record.coverage_at))
+            known = ", ".join(
+                coverage_at_column(format_time(k)) for k in sorted(record.coverage_at)
+            )
             raise ValueError(f"{metric}: the runs report coverage at {known}")
         return record.coverage_at[t]
     raise ValueError(
@@ -170,11 +178,8 @@ def _success_cell(s: GroupSummary) -> str:
     return f"{s.success.rate:.1f} % ({k}/{s.n_episodes}) [{lo:.1f}, {hi:.1f}]"
 
 
-def _by_scene(summary: RunSummary, value: str) -> str:
-    cells = []
-    for s in summary.by_scene.values():
-        cells.append(f"{s.success.rate:.1f}" if value == "success" else f"{s.coverage.mean:.1f}")
-    return " / ".join(cells)
+def _by_scene(summary: RunSummary, value: Callable[[GroupSummary], float]) -> str:
+    return " / ".join(f"{value(s):.1f}" for s in summary.by_scene.values())
 
 
 def _counts(per_scene: dict[str, int], scenes: Sequence[str]) -> str:
@@ -195,7 +200,8 @@ def markdown_comparison(base: RunSummary, other: RunSummary, paired: PairedCompa
         median = side.median_success_time_s
         lines.append(
             f"| {side.label} | {side.overall.n_episodes} | {_success_cell(side.overall)} "
-            f"| {_by_scene(side, 'success')} | {_by_scene(side, 'coverage')} "
+            f"| {_by_scene(side, lambda s: s.success.rate)} "
+            f"| {_by_scene(side, lambda s: s.coverage.mean)} "
             f"| {side.overall.auc.mean:.1f} | {side.overall.collision.rate:.1f} "
             f"| {'-' if median is None else f'{median:.0f} s'} |"
         )

@@ -22,6 +22,8 @@ RESULTS_JSON = "results.json"
 RESULTS_CSV = "results.csv"
 EPISODES_CSV = "episodes.csv"
 RESULTS_MD = "results.md"
+#: ``results.csv`` and ``episodes.csv`` name the coverage at ``t`` s ``coverage_at_<t>s``.
+_COVERAGE_AT_PREFIX, _COVERAGE_AT_SUFFIX = "coverage_at_", "s"
 
 
 @dataclass
@@ -85,12 +87,25 @@ def results_dict(result: EvaluationResult) -> dict[str, Any]:
     }
 
 
+def coverage_at_column(t: str) -> str:
+    """The csv column of the coverage at ``t`` seconds (a :func:`format_time` key):
+    ``coverage_at_300s``."""
+    return f"{_COVERAGE_AT_PREFIX}{t}{_COVERAGE_AT_SUFFIX}"
+
+
+def coverage_at_time(column: str) -> float | None:
+    """The time (s) of a :func:`coverage_at_column` name; ``None`` for any other name."""
+    if not (column.startswith(_COVERAGE_AT_PREFIX) and column.endswith(_COVERAGE_AT_SUFFIX)):
+        return None
+    return float(column[len(_COVERAGE_AT_PREFIX) : -len(_COVERAGE_AT_SUFFIX)])
+
+
 def _csv_row(policy: str, scene: str, s: GroupSummary) -> dict[str, Any]:
     d = s.to_dict()
     row: dict[str, Any] = {"policy": policy, "scene": scene}
     for key, value in d.items():
         if key == "coverage_at":
-            row.update({f"coverage_at_{t}s": v for t, v in value.items()})
+            row.update({coverage_at_column(t): v for t, v in value.items()})
         elif isinstance(value, list):
             row[f"{key}_low"], row[f"{key}_high"] = value
         else:
@@ -111,7 +126,7 @@ def _episode_row(r: EpisodeRecord) -> dict[str, Any]:
     x, y, yaw = d.pop("start_pose")
     at = d.pop("coverage_at")
     return {**d, "start_x": x, "start_y": y, "start_yaw": yaw} | {
-        f"coverage_at_{t}s": v for t, v in at.items()
+        coverage_at_column(t): v for t, v in at.items()
     }
 
 
@@ -126,12 +141,8 @@ def _optional_int(text: str) -> int | None:
 
 
 def _record_from_row(row: dict[str, str]) -> EpisodeRecord:
-    prefix, suffix = "coverage_at_", "s"
-    coverage_at = {
-        float(k[len(prefix) : -len(suffix)]): float(v)
-        for k, v in row.items()
-        if k.startswith(prefix) and k.endswith(suffix)
-    }
+    times = {k: coverage_at_time(k) for k in row}
+    coverage_at = {t: float(row[k]) for k, t in times.items() if t is not None}
     return EpisodeRecord(
         policy=row["policy"],
         scene=row["scene"],
