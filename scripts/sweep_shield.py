@@ -1,0 +1,113 @@
+"""Choose the footprint shield's thresholds for a policy on validation floors.
+
+Usage::
+
+    python scripts/sweep_shield.py --policy_path=<checkpoint>/pretrained_model \
+        --held_turns=0,0.15,0.3 --turn_rooms=off,0,0.05 --output_dir=outputs/shield_sweep
+    python scripts/sweep_shield.py --policy=random --scenes=tiny --starts=1 --time_limit_s=30
+
+Runs ``uav-eval`` once per combination of ``--margins`` x ``--turn_steps`` x ``--held_turns`` x
+``--turn_rooms`` (``off``: no room rule) on ``--scenes`` (default ``gen:301``..``gen:324``, floors
+no training run or other choice has used) into ``OUTPUT/<setting>/``, reusing finished runs;
+then writes ``sweep.md`` / ``sweep.csv`` (best first, each setting compared start for start with
+the best) and ``best.json`` (the chosen setting's ``uav-eval`` flags). The rule: highest success,
+then lowest collision rate, then highest AUC. Test floors are refused unless
+``--allow_test_scenes=true``. See ``uav_lerobot/evaluation/shield_sweep.py``.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from uav_lerobot.cli_args import comma_list
+from uav_lerobot.evaluation.shield_sweep import (
+    BEST_JSON,
+    SWEEP_MD,
+    VALIDATION_SCENES,
+    SweepRun,
+    check_scenes,
+    collect,
+    run_setting,
+    shield_grid,
+    write_outputs,
+)
+
+
+@dataclass
+class SweepConfig:
+    """scripts/sweep_shield.py: a grid of shield thresholds, each evaluated with uav-eval."""
+
+    # LeRobot checkpoint folder (`pretrained_model/` of type uav_bc or uav_sac).
+    policy_path: str | None = None
+    # Or a built-in baseline (frontier, window_frontier, random).
+    policy: str | None = None
+    # Comma-separated validation floors.
+    scenes: str = ",".join(VALIDATION_SCENES)
+    # Starts per floor (evenly spread, as uav-eval --starts).
+    starts: int = 5
+    # Comma-separated values of each threshold; the grid is their product.
+    margins: str = "0.1"
+    turn_steps: str = "12"
+    held_turns: str = "0,0.15,0.3"
+    # Room to turn in place (m); "off" leaves the rule off.
+    turn_rooms: str = "off,0,0.05"
+    # Episode time limit (s of sim time).
+    time_limit_s: float = 1500.0
+    # uav-eval's base seed (the same in every setting, so the runs pair start for start).
+    seed: int = 0
+    # uav-eval worker processes.
+    workers: int = 2
+    output_dir: str = "outputs/shield_sweep"
+    # Allow test floors among --scenes (their results would then be optimistic).
+    allow_test_scenes: bool = False
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the sweep and write its tables; exit 2 on bad flags, 1 if a run fails."""
+    import draccus
+
+    from uav_lerobot.cli_args import underscore_flags
+
+    cfg = draccus.parse(
+        SweepConfig,
+        args=underscore_flags(sys.argv[1:] if argv is None else argv),
+        prog="sweep_shield.py",
+    )
+    try:
+        if (cfg.policy_path is None) == (cfg.policy is None):
+            raise ValueError("give one of --policy_path or --policy")
+        if cfg.starts < 1 or cfg.workers < 1 or not cfg.time_limit_s > 0:
+            raise ValueError("--starts and --workers must be >= 1, --time_limit_s > 0")
+        scenes = tuple(comma_list(cfg.scenes))
+        check_scenes(scenes, cfg.allow_test_scenes)
+        settings = shield_grid(cfg.margins, cfg.turn_steps, cfg.held_turns, cfg.turn_rooms)
+        policy = f"--policy.path={cfg.policy_path}" if cfg.policy_path else f"--policy={cfg.policy}"
+        run = SweepRun((policy,), scenes, cfg.starts, cfg.time_limit_s, cfg.seed, cfg.workers)
+        out = Path(cfg.output_dir)
+        for setting in settings:
+            run.reusable(setting, out / setting.label)  # refuse a foreign run before any work
+    except ValueError as e:
+        print(f"sweep_shield: error: {e}", file=sys.stderr)
+        return 2
+    for i, setting in enumerate(settings, 1):
+        print(f"[{i}/{len(settings)}] {setting.label}", flush=True)
+        try:
+            if not run_setting(run, setting, out / setting.label):
+                print("  finished before: reused", flush=True)
+        except RuntimeError as e:
+            print(f"sweep_shield: {e}", file=sys.stderr)
+            return 1
+    results = collect(settings, out)
+    write_outputs(results, run, out)
+    print((out / SWEEP_MD).read_text())
+    best = results[0].setting
+    print(f"sweep_shield: chosen {best.label} (flags in {out / BEST_JSON}); on the test floors:")
+    print(" ".join(["uav-eval", policy, *best.eval_flags()]))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
