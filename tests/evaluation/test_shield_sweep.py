@@ -2,6 +2,7 @@
 the flags it gives uav-eval, the selection rule, and the script running the real uav-eval."""
 
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -201,3 +202,41 @@ def test_the_script_runs_uav_eval_per_setting_then_reuses_the_runs(tmp_path: Pat
 def test_the_script_exits_2_on_bad_flags(tmp_path: Path, args, message) -> None:
     out = _sweep(tmp_path, *args)
     assert out.returncode == 2 and message in out.stderr
+
+
+@pytest.mark.parametrize(
+    ("sweep", "grid", "chosen"),
+    [
+        ("seed2_bc_sac", [], "m0.1_turn12_held0.15_room0"),
+        (
+            "seed2_bc_sac_turn",
+            ["--turn_steps=0,6,12,24", "--held_turns=0.15", "--turn_rooms=0"],
+            "m0.1_turn24_held0.15_room0",
+        ),
+    ],
+)
+def test_the_script_rebuilds_the_published_sweeps_from_their_runs(
+    tmp_path: Path, sweep: str, grid: list[str], chosen: str
+) -> None:
+    published = REPO / "docs/results/shield_validation" / sweep
+    shutil.copytree(published, tmp_path, dirs_exist_ok=True)
+    for name in ("sweep.md", "sweep.csv", "best.json"):
+        (tmp_path / name).unlink()
+    checkpoint = "/work/data/seed2/shielded/bc_sac/run/checkpoints/last/pretrained_model"
+    out = subprocess.run(
+        [
+            sys.executable,
+            str(REPO / "scripts/sweep_shield.py"),
+            f"--policy_path={checkpoint}",  # as recorded in the runs; not read when reused
+            *grid,
+            f"--output_dir={tmp_path}",
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert out.returncode == 0, out.stderr
+    assert "$ " not in out.stdout  # every setting reused, no uav-eval run
+    for name in ("sweep.md", "sweep.csv", "best.json"):
+        assert (tmp_path / name).read_text() == (published / name).read_text()
+    assert json.loads((tmp_path / "best.json").read_text())["label"] == chosen
