@@ -38,7 +38,8 @@ from uav_lerobot.evaluation.shield_sweep import (
 
 @dataclass
 class SweepConfig:
-    """scripts/sweep_shield.py: a grid of shield thresholds, each evaluated with uav-eval."""
+    """scripts/sweep_shield.py: a grid of shield thresholds, each evaluated with uav-eval;
+    the best has the highest success, then the lowest collision rate, then the highest AUC."""
 
     # LeRobot checkpoint folder (`pretrained_model/` of type uav_bc or uav_sac).
     policy_path: str | None = None
@@ -48,9 +49,12 @@ class SweepConfig:
     scenes: str = ",".join(VALIDATION_SCENES)
     # Starts per floor (evenly spread, as uav-eval --starts).
     starts: int = 5
-    # Comma-separated values of each threshold; the grid is their product.
+    # The grid is the product of the next four comma-separated lists (uav-eval's --shield-*).
+    # Closest gap between the body and the mapped walls (m).
     margins: str = "0.1"
+    # Steps an escape turn may go on until a straight move is accepted (0: one step).
     turn_steps: str = "12"
+    # Yaw-rate fraction below which a vetoed, nearly still action counts as held.
     held_turns: str = "0,0.15,0.3"
     # Room to turn in place (m); "off" leaves the rule off.
     turn_rooms: str = "off,0,0.05"
@@ -60,6 +64,7 @@ class SweepConfig:
     seed: int = 0
     # uav-eval worker processes.
     workers: int = 2
+    # Where each setting's run (OUTPUT/<setting>/) and sweep.md/.csv, best.json go.
     output_dir: str = "outputs/shield_sweep"
     # Allow test floors among --scenes (their results would then be optimistic).
     allow_test_scenes: bool = False
