@@ -67,6 +67,12 @@ def test_the_label_names_every_threshold() -> None:
     assert not any(f.startswith("--shield-turn-room") for f in off.eval_flags())
 
 
+def test_a_value_that_g_would_round_is_written_in_full_and_still_matches_its_run() -> None:
+    fine = ShieldSetting(0.1, 12, 0.1234567, 0.0)
+    assert fine.label == "m0.1_turn12_held0.1234567_room0"
+    assert fine.matches(_parsed(fine).to_dict())
+
+
 def test_the_grid_is_the_product_of_the_values_in_order() -> None:
     grid = shield_grid("0.1", "6, 12", "0,0.15,0.15", "off,0")
     assert len(grid) == 8  # the repeated 0.15 counts once

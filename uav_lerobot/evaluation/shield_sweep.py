@@ -51,6 +51,13 @@ PAIRED_METRICS: tuple[str, ...] = ("coverage", "auc")
 SELECTION_RULE = "highest success rate, then lowest collision rate, then highest mean AUC"
 
 
+def exact_text(x: float) -> str:
+    """``x`` as short as ``:g`` writes it (``0.15``, ``0``), or in full where that would round
+    it (``0.1234567``): the text parses back to ``x`` itself, so a run's recorded value matches."""
+    short = f"{x:g}"
+    return short if float(short) == x else repr(x)
+
+
 @dataclass(frozen=True)
 class ShieldSetting:
     """One combination of the shield's thresholds (``uav-eval``'s ``--shield-*`` flags)."""
@@ -61,21 +68,26 @@ class ShieldSetting:
     turn_room: float | None  # None: the room rule off
 
     @property
+    def room_text(self) -> str:
+        """The room to turn as written in labels and tables (``off`` when the rule is off)."""
+        return ROOM_OFF if self.turn_room is None else exact_text(self.turn_room)
+
+    @property
     def label(self) -> str:
         """Folder name of this setting's run, e.g. ``m0.1_turn12_held0.15_room0``."""
-        room = ROOM_OFF if self.turn_room is None else f"{self.turn_room:g}"
-        return f"m{self.margin:g}_turn{self.turn_steps}_held{self.held_turn:g}_room{room}"
+        margin, held = exact_text(self.margin), exact_text(self.held_turn)
+        return f"m{margin}_turn{self.turn_steps}_held{held}_room{self.room_text}"
 
     def eval_flags(self) -> list[str]:
         """The ``uav-eval`` flags that fly a policy through this shield."""
         flags = [
             "--shield=true",
-            f"--shield-margin={self.margin:g}",
+            f"--shield-margin={exact_text(self.margin)}",
             f"--shield-turn-steps={self.turn_steps}",
-            f"--shield-held-turn={self.held_turn:g}",
+            f"--shield-held-turn={exact_text(self.held_turn)}",
         ]
         if self.turn_room is not None:
-            flags.append(f"--shield-turn-room={self.turn_room:g}")
+            flags.append(f"--shield-turn-room={exact_text(self.turn_room)}")
         return flags
 
     def matches(self, config: dict[str, Any]) -> bool:
@@ -148,7 +160,7 @@ class SweepRun:
             *setting.eval_flags(),
             f"--scenes={','.join(self.scenes)}",
             f"--starts={self.starts}",
-            f"--time_limit_s={self.time_limit_s:g}",
+            f"--time_limit_s={exact_text(self.time_limit_s)}",
             f"--seed={self.seed}",
             f"--workers={self.workers}",
             "--progress=false",
@@ -248,10 +260,6 @@ def collect(settings: Sequence[ShieldSetting], output_dir: Path) -> list[Setting
     ]
 
 
-def _rooms(turn_room: float | None) -> str:
-    return ROOM_OFF if turn_room is None else f"{turn_room:g}"
-
-
 def _rounded(value: float | None) -> float | None:
     return None if value is None else round(value, 2)
 
@@ -264,7 +272,7 @@ def _row(r: SettingResult) -> dict[str, Any]:
         "margin": r.setting.margin,
         "turn_steps": r.setting.turn_steps,
         "held_turn": r.setting.held_turn,
-        "turn_room": _rooms(r.setting.turn_room),
+        "turn_room": r.setting.room_text,
         "n_episodes": o.n_episodes,
         "success_rate": round(o.success.rate, 2),
         "success_ci_low": round(o.success.ci95[0], 2),
@@ -318,7 +326,8 @@ def markdown_table(results: Sequence[SettingResult], run: SweepRun) -> str:
             auc = f"{d.mean:+.1f} [{d.ci95[0]:+.1f}, {d.ci95[1]:+.1f}]"
         share = "-" if r.shield_change_share is None else f"{r.shield_change_share:.1f}"
         lines.append(
-            f"| {name} | {s.margin:g} | {s.turn_steps} | {s.held_turn:g} | {_rooms(s.turn_room)} "
+            f"| {name} | {exact_text(s.margin)} | {s.turn_steps} | {exact_text(s.held_turn)} "
+            f"| {s.room_text} "
             f"| {o.success.rate:.1f} [{lo:.1f}, {hi:.1f}] | {o.collision.rate:.1f} "
             f"| {o.coverage.mean:.1f} | {o.auc.mean:.1f} "
             f"| {'-' if median is None else f'{median:.0f}'} | {share} | {versus} | {auc} |"
