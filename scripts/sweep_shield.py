@@ -35,6 +35,9 @@ from uav_lerobot.evaluation.shield_sweep import (
     write_outputs,
 )
 
+#: The grid's comma-separated lists, passed to draccus as written (``off`` stays ``off``).
+GRID = ("margins", "turn_steps", "held_turns", "turn_rooms")
+
 
 @dataclass
 class SweepConfig:
@@ -74,11 +77,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the sweep and write its tables; exit 2 on bad flags, 1 if a run fails."""
     import draccus
 
-    from uav_lerobot.cli_args import underscore_flags
+    from uav_lerobot.cli_args import underscore_flags, verbatim_values
 
     cfg = draccus.parse(
         SweepConfig,
-        args=underscore_flags(sys.argv[1:] if argv is None else argv),
+        args=verbatim_values(underscore_flags(sys.argv[1:] if argv is None else argv), GRID),
         prog="sweep_shield.py",
     )
     try:

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import json
+from collections.abc import Collection, Sequence
 
 
 def underscore_flag(arg: str) -> str:
@@ -23,3 +24,19 @@ def comma_list(value: str | None) -> list[str]:
     """``"a, b,,c"`` -> ``["a", "b", "c"]``: the items of a comma-separated flag value, blanks
     dropped (``None`` or ``""``: none)."""
     return [v.strip() for v in (value or "").split(",") if v.strip()]
+
+
+def verbatim_values(argv: Sequence[str], names: Collection[str]) -> list[str]:
+    """``argv`` with the values of the options in ``names`` (``--name=value`` or ``--name
+    value``) quoted, so that draccus, which reads every value as YAML, keeps them as typed:
+    unquoted, YAML reads ``off``, ``no`` or ``on`` as a boolean and a str field gets ``"False"``."""
+    out = list(argv)
+    for i, arg in enumerate(out):
+        name, eq, value = arg.partition("=")
+        if not name.startswith("--") or name[2:] not in names:
+            continue
+        if eq:
+            out[i] = f"{name}={json.dumps(value)}"
+        elif i + 1 < len(out) and not out[i + 1].startswith("--"):
+            out[i + 1] = json.dumps(out[i + 1])
+    return out
