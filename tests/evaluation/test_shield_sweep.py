@@ -21,7 +21,9 @@ from uav_lerobot.evaluation.shield_sweep import (
     SweepRun,
     check_scenes,
     collect,
+    read_best,
     shield_grid,
+    write_outputs,
 )
 
 REPO = Path(__file__).resolve().parents[2]
@@ -146,6 +148,11 @@ def test_the_best_has_the_most_successes_then_fewest_collisions_then_highest_auc
     assert (versus_a.gained, versus_a.lost) == ({"gen:301": 1}, {"gen:301": 1})
     assert versus_a.differences["auc"].mean == pytest.approx(45.0 - 67.5)
     assert results[0].shield_change_share == pytest.approx(10.0)
+    with pytest.raises(FileNotFoundError, match="has not finished"):
+        read_best(tmp_path)
+    run = SweepRun(("--policy=random",), ("gen:301",), 2, 1500.0, 0, 1)
+    write_outputs(results, run, tmp_path)
+    assert read_best(tmp_path) == c  # what a later stage reads back is the chosen setting
 
 
 def test_a_folder_holding_another_run_is_refused(tmp_path: Path) -> None:

@@ -21,7 +21,7 @@ import math
 import subprocess
 import sys
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -347,6 +347,7 @@ def write_outputs(results: Sequence[SettingResult], run: SweepRun, output_dir: P
         json.dumps(
             {
                 "label": best.setting.label,
+                "setting": asdict(best.setting),
                 "uav_eval_flags": best.setting.eval_flags(),
                 "rule": SELECTION_RULE,
                 "success_rate": o.success.rate,
@@ -361,6 +362,15 @@ def write_outputs(results: Sequence[SettingResult], run: SweepRun, output_dir: P
         + "\n"
     )
     return best_path
+
+
+def read_best(output_dir: Path) -> ShieldSetting:
+    """The setting a finished sweep chose (its ``best.json``); raises ``FileNotFoundError``
+    when ``output_dir`` holds no finished sweep."""
+    path = output_dir / BEST_JSON
+    if not path.is_file():
+        raise FileNotFoundError(f"{path} does not exist: the sweep has not finished")
+    return ShieldSetting(**json.loads(path.read_text())["setting"])
 
 
 def check_scenes(scenes: Sequence[str], allow_test_scenes: bool) -> None:
