@@ -3,14 +3,40 @@
 from __future__ import annotations
 
 import json
-from dataclasses import replace
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import pytest
 
 from uav_lerobot.data.provenance import write_sidecar
+from uav_lerobot.evaluation.shield_sweep import (
+    VALIDATION_SCENES,
+    ShieldSetting,
+    read_best,
+    shield_grid,
+)
 from uav_lerobot.experiments import reproduce
 from uav_lerobot.experiments.reproduce import PRESETS, ReproduceConfig, Reproduction, main
+
+
+def _fake_tools(commands: list[list[str]]) -> Callable[[Sequence[object], Path], None]:
+    """A stand-in for ``reproduce.run`` that records each command; a shield sweep chooses the
+    last setting of its grid, writing its ``best.json`` and a run folder as the real one does."""
+
+    def fake(cmd: Sequence[object], log: Path) -> None:
+        args = [str(c) for c in cmd]
+        commands.append(args)
+        if len(args) > 1 and Path(args[1]).name == "sweep_shield.py":
+            flags = dict(a.removeprefix("--").split("=", 1) for a in args[2:])
+            grid = (flags[k] for k in ("margins", "turn_steps", "held_turns", "turn_rooms"))
+            chosen = shield_grid(*grid)[-1]
+            out = Path(flags["output_dir"])
+            (out / chosen.label).mkdir(parents=True, exist_ok=True)
+            (out / chosen.label / "results.json").write_text("{}")
+            (out / "best.json").write_text(json.dumps({"setting": asdict(chosen)}))
+
+    return fake
 
 
 def test_trajectory_subsets_go_round_robin_over_scenes_and_keep_augmented_copies(
@@ -44,7 +70,7 @@ def test_a_bc_run_cut_off_resumes_from_its_last_checkpoint_or_starts_again(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     commands: list[list[str]] = []
-    monkeypatch.setattr(reproduce, "run", lambda cmd, log: commands.append([str(c) for c in cmd]))
+    monkeypatch.setattr(reproduce, "run", _fake_tools(commands))
     repro = Reproduction(ReproduceConfig(output_dir=tmp_path, preset="quick"))
     out = tmp_path / "bc_run"
     last = out / "train/checkpoints/last/pretrained_model"
@@ -71,7 +97,7 @@ def test_the_shielded_stage_on_the_full_preset_runs_the_readmes_best_evaluation(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     commands: list[list[str]] = []
-    monkeypatch.setattr(reproduce, "run", lambda cmd, log: commands.append([str(c) for c in cmd]))
+    monkeypatch.setattr(reproduce, "run", _fake_tools(commands))
     Reproduction(ReproduceConfig(output_dir=tmp_path, preset="full")).shielded()
     evals = {
         Path(c[-1].removeprefix("--output_dir=")).name: c[1:]
@@ -98,12 +124,66 @@ def test_the_shielded_stage_on_the_full_preset_runs_the_readmes_best_evaluation(
     ]
 
 
+def test_the_shielded_stage_chooses_its_shield_on_validation_floors_for_the_test_floors(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    commands: list[list[str]] = []
+    monkeypatch.setattr(reproduce, "run", _fake_tools(commands))
+    Reproduction(ReproduceConfig(output_dir=tmp_path, preset="full")).shielded()
+    sweeps = [c for c in commands if Path(c[1]).name == "sweep_shield.py"]
+    bc_sac = tmp_path / "shielded/bc_sac/run/checkpoints/last/pretrained_model"
+    common = [
+        f"--policy_path={bc_sac}",
+        f"--scenes={','.join(VALIDATION_SCENES)}",  # never the test floors
+        "--starts=5",
+        "--margins=0.1",
+        "--time_limit_s=1500.0",
+        "--workers=2",
+    ]
+    first = tmp_path / "shielded/shield_sweep/held_room"
+    second = tmp_path / "shielded/shield_sweep/turn_steps"
+    assert sweeps == [
+        [
+            sweeps[0][0],
+            str(reproduce.SWEEP_SCRIPT),
+            *common,
+            "--turn_steps=12",
+            "--held_turns=0,0.15,0.3",
+            "--turn_rooms=off,0,0.05",
+            f"--output_dir={first}",
+        ],
+        [  # the first round's winner (here its last setting) at each number of turn steps
+            sweeps[1][0],
+            str(reproduce.SWEEP_SCRIPT),
+            *common,
+            "--turn_steps=0,6,12,24",
+            "--held_turns=0.3",
+            "--turn_rooms=0.05",
+            f"--output_dir={second}",
+        ],
+    ]
+    # The first round's winner is in the second round's grid: copied, not flown again.
+    assert (second / "m0.1_turn12_held0.3_room0.05/results.json").is_file()
+    evals = {Path(c[-1]).name.removeprefix("--output_dir="): c[1:] for c in commands}
+    chosen = ShieldSetting(0.1, 24, 0.3, 0.05).eval_flags()
+    bc = tmp_path / "shielded/bc/train/checkpoints/last/pretrained_model"
+    for name, policy in (("eval_bc_sac_validated", bc_sac), ("eval_bc_validated", bc)):
+        assert evals[name][: 1 + len(chosen)] == [f"--policy.path={policy}", *chosen]
+        assert "--scenes=test_A,test_B,test_C" in evals[name]
+    order = [Path(c[-1].removeprefix("--output_dir=")).name for c in commands]
+    assert (
+        order.index("turn_steps")
+        < order.index("eval_bc_sac_validated")
+        < order.index("eval_bc_validated")
+    )
+
+
 @pytest.mark.parametrize("seed", [None, 7])
 def test_a_training_seed_reaches_every_training_run_and_only_those(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, seed: int | None
 ) -> None:
     commands: list[list[str]] = []
-    monkeypatch.setattr(reproduce, "run", lambda cmd, log: commands.append([str(c) for c in cmd]))
+    monkeypatch.setattr(reproduce, "run", _fake_tools(commands))
     config = ReproduceConfig(output_dir=tmp_path, preset="quick", training_seed=seed)
     Reproduction(config).shielded()
     seeded = {Path(c[0]).name for c in commands if any(a.startswith("--seed=") for a in c)}
@@ -120,7 +200,7 @@ def test_a_recipe_file_is_found_when_run_from_outside_the_checkout(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     commands: list[list[str]] = []
-    monkeypatch.setattr(reproduce, "run", lambda cmd, log: commands.append([str(c) for c in cmd]))
+    monkeypatch.setattr(reproduce, "run", _fake_tools(commands))
     monkeypatch.chdir(tmp_path)
     repro = Reproduction(ReproduceConfig(output_dir=tmp_path / "out", preset="laptop"))
     repro.record_and_augment(repro.preset.shielded.recipe, tmp_path / "d/w", tmp_path / "d/a")
@@ -169,8 +249,12 @@ def test_quick_reproduction_runs_every_stage_then_skips_them(tmp_path: Path, cap
     turning += tuple(
         f"| {p}, turning + held-turn + turn-room shield | tiny |" for p in ("BC", "BC+SAC")
     )
-    for row in (*rows, "| BC+SAC, sampled actions | tiny |", *turning):
+    validated = tuple(f"| {p}, validation-chosen shield | tiny |" for p in ("BC", "BC+SAC"))
+    for row in (*rows, "| BC+SAC, sampled actions | tiny |", *turning, *validated):
         assert row in shielded, row
+    chosen = read_best(out / "shielded/shield_sweep/turn_steps")
+    assert f"The validation-chosen shield is `{chosen.label}`" in shielded
+    assert "`shielded/shield_sweep/held_room/sweep.md`" in shielded
     pngs = ("ablation", "trajectories", "rl", "shielded")
     for png in pngs:
         assert (out / "report" / f"{png}_coverage.png").stat().st_size > 5_000
@@ -217,3 +301,19 @@ def _check_shielded_recipe(out: Path) -> None:
         held = name.endswith("held") or name in room
         assert config["shield_held_turn"] == (0.15 if held else 0.0)
         assert config["shield_turn_room"] == (0.0 if name in room else None)
+    # Round one: held turn 0.15 with and without the room rule at 12 steps; round two: its
+    # winner at 0 and 12 steps, the 12-step run copied from round one; then the test floors
+    # through round two's choice.
+    first, second = out / "shield_sweep/held_room", out / "shield_sweep/turn_steps"
+    winner = read_best(first)
+    assert winner.turn_steps == 12 and winner.held_turn == 0.15
+    assert len((first / "sweep.csv").read_text().splitlines()) == 3
+    assert len((second / "sweep.csv").read_text().splitlines()) == 3
+    assert (second / winner.label / "results.json").read_bytes() == (
+        first / winner.label / "results.json"
+    ).read_bytes()
+    chosen = read_best(second)
+    assert (chosen.held_turn, chosen.turn_room) == (winner.held_turn, winner.turn_room)
+    for name in ("eval_bc_validated", "eval_bc_sac_validated"):
+        config = json.loads((out / name / "results.json").read_text())["config"]
+        assert chosen.matches(config) and config["scenes"] == "tiny"

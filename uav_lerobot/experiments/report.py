@@ -14,6 +14,7 @@ from typing import Any
 import cv2
 
 from uav_lerobot.evaluation.plots import coverage_bar_chart
+from uav_lerobot.evaluation.shield_sweep import BEST_JSON, SELECTION_RULE, SWEEP_MD, read_best
 from uav_lerobot.rl.curves import curves_figure, read_rows
 
 THESIS = json.loads((Path(__file__).with_name("thesis_results.json")).read_text())
@@ -105,6 +106,19 @@ def _single_policy_rows(
             for s in results["scenes"]
         }
     return rows, chart
+
+
+def _validation_note(sweeps: Path) -> str:
+    """Which thresholds the validation sweeps chose for BC+SAC, and where their tables are."""
+    rounds = [sweeps / name for name in ("held_room", "turn_steps")]
+    if not (rounds[-1] / BEST_JSON).is_file():
+        return ""
+    tables = ", ".join(f"`{p.relative_to(sweeps.parents[1]) / SWEEP_MD}`" for p in rounds)
+    chosen = read_best(rounds[-1])
+    return (
+        f"The validation-chosen shield is `{chosen.label}`, the thresholds BC+SAC scored best "
+        f"with on the validation floors ({SELECTION_RULE}; sweeps: {tables}).\n\n"
+    )
 
 
 def write_report(
@@ -217,12 +231,15 @@ def write_report(
             / "shielded/eval_bc_turn_room/results.json",
             "BC+SAC, turning + held-turn + turn-room shield": out
             / "shielded/eval_bc_sac_turn_room/results.json",
+            "BC, validation-chosen shield": out / "shielded/eval_bc_validated/results.json",
+            "BC+SAC, validation-chosen shield": out / "shielded/eval_bc_sac_validated/results.json",
         },
         {"SAC": "SAC, continuous", "BC+SAC": "BC + SAC, continuous"},
     )
     if rows:
         title = "Shielded: the project's best recipe, through the 0.1 m footprint shield"
         parts.append(_table(title, f"{reproduce} --stages=shielded", "policy", "rl", rows))
+        parts.append(_validation_note(out / "shielded/shield_sweep"))
         _write_png(
             report / "shielded_coverage.png",
             coverage_bar_chart(

@@ -16,7 +16,9 @@ outputs exist, so an interrupted run continues where it stopped):
   into every batch and a BC term, and SAC from scratch in the same shielded envs at equal env
   steps; the BC start, BC+SAC (also on sampled actions) and SAC evaluated through the same
   shield, and the BC start and BC+SAC again through it with ``--shield-turn-steps``, then
-  also ``--shield-held-turn``, then also ``--shield-turn-room`` (the README's best result);
+  also ``--shield-held-turn``, then also ``--shield-turn-room`` (the README's best result),
+  and both through the thresholds BC+SAC scores best with on validation floors
+  (``scripts/sweep_shield.py`` in two rounds, into ``OUTPUT/shielded/shield_sweep``);
 - ``report``: markdown tables next to the thesis's figures and bar charts, in ``OUTPUT/report``.
 
 Every step is the real CLI a user would type (printed before it runs). ``stage_times.json``
@@ -40,11 +42,19 @@ import yaml
 
 from uav_lerobot.data.features import DEPTH_KEY, SEMANTIC_KEY
 from uav_lerobot.data.provenance import read_sidecar
+from uav_lerobot.evaluation.shield_sweep import (
+    VALIDATION_SCENES,
+    ShieldSetting,
+    exact_text,
+    read_best,
+    shield_grid,
+)
 
 BIN = Path(sys.executable).parent
 #: The checkout whose ``datasets/`` holds the presets' recipe files (found from any working
 #: directory).
 REPO = Path(__file__).resolve().parents[2]
+SWEEP_SCRIPT = REPO / "scripts/sweep_shield.py"
 STAGES = ("data", "ablation", "trajectories", "rl", "shielded", "report")
 ROUND_SEP = ","
 
@@ -107,6 +117,14 @@ class ShieldedRecipe:
     turn_steps: int = 12  # the second set of evaluations: escape turns go on (--shield-turn-steps)
     held_turn: float = 0.15  # the third set: slow kept turns count as held (--shield-held-turn)
     turn_room: float = 0.0  # the fourth set: moves keep room to turn in place (--shield-turn-room)
+    # The thresholds chosen for the final BC+SAC policy on validation floors
+    # (scripts/sweep_shield.py, time limit ``Preset.time_limit_s``): held turn x room to turn
+    # at ``turn_steps``, then the winner's held turn and room at each of ``sweep_turn_steps``.
+    validation_scenes: str = ",".join(VALIDATION_SCENES)
+    validation_starts: int = 5
+    sweep_held_turns: str = "0,0.15,0.3"
+    sweep_turn_rooms: str = "off,0,0.05"  # off: no room rule
+    sweep_turn_steps: str = "0,6,12,24"
 
 
 @dataclass(frozen=True)
@@ -211,6 +229,11 @@ PRESETS: dict[str, Preset] = {
             train_time_limit_s=10.0,
             eval_freq=400,
             eval_starts=1,
+            validation_scenes="tiny",
+            validation_starts=1,
+            sweep_held_turns="0.15",
+            sweep_turn_rooms="off,0",
+            sweep_turn_steps="0,12",
         ),
     ),
 }
@@ -544,6 +567,11 @@ class Reproduction:
         # frame with no straight move left.
         self.evaluate(out / "eval_bc_sac_turn_room", [f"--policy.path={bc_sac}", *room])
         self.evaluate(out / "eval_bc_turn_room", [f"--policy.path={bc}", *room])
+        # The same two through the thresholds BC+SAC scores best with on validation floors
+        # (chosen on floors nothing else uses, so these test numbers are not optimistic),
+        chosen = self.choose_shield(bc_sac, out / "shield_sweep").eval_flags()
+        self.evaluate(out / "eval_bc_sac_validated", [f"--policy.path={bc_sac}", *chosen])
+        self.evaluate(out / "eval_bc_validated", [f"--policy.path={bc}", *chosen])
         # How it got there: the memoryless shield,
         self.evaluate(out / "eval_bc_sac", [f"--policy.path={bc_sac}", *shield])
         self.evaluate(out / "eval_bc", [f"--policy.path={bc}", *shield])
@@ -573,6 +601,52 @@ class Reproduction:
                 "BC+SAC through the shield": out / "bc_sac/run/curves.csv",
             },
             out / "learning_curves.png",
+        )
+
+    def choose_shield(self, policy: Path, out: Path) -> ShieldSetting:
+        """The shield's thresholds for ``policy``, chosen on the validation floors by
+        ``scripts/sweep_shield.py`` in two rounds: held turn x room to turn at the recipe's
+        turn steps into ``out/held_room``, then the winner's held turn and room at each of
+        ``sweep_turn_steps`` into ``out/turn_steps`` (the first round's winner is copied there,
+        not flown again)."""
+        r = self.preset.shielded
+        common = [
+            f"--policy_path={policy}",
+            f"--scenes={r.validation_scenes}",
+            f"--starts={r.validation_starts}",
+            f"--margins={r.shield_margin}",
+            f"--time_limit_s={self.preset.time_limit_s}",
+            f"--workers={self.cfg.workers}",
+        ]
+        first, second = out / "held_room", out / "turn_steps"
+        self.sweep(
+            first,
+            [
+                *common,
+                f"--turn_steps={r.turn_steps}",
+                f"--held_turns={r.sweep_held_turns}",
+                f"--turn_rooms={r.sweep_turn_rooms}",
+            ],
+        )
+        winner = read_best(first)
+        held = exact_text(winner.held_turn)
+        round_two = shield_grid(
+            exact_text(r.shield_margin), r.sweep_turn_steps, held, winner.room_text
+        )
+        if winner in round_two and not (second / winner.label / "results.json").exists():
+            shutil.copytree(first / winner.label, second / winner.label, dirs_exist_ok=True)
+        grid = [f"--turn_steps={r.sweep_turn_steps}", f"--held_turns={held}"]
+        self.sweep(second, [*common, *grid, f"--turn_rooms={winner.room_text}"])
+        return read_best(second)
+
+    def sweep(self, out: Path, flags: Sequence[str]) -> None:
+        """``scripts/sweep_shield.py`` with ``flags`` into ``out`` (resumable)."""
+        cached(
+            out / ".swept",
+            lambda: run(
+                [sys.executable, SWEEP_SCRIPT, *flags, f"--output_dir={out}"],
+                out.parent / "log.txt",
+            ),
         )
 
     def drop_images(self, root: Path, new_root: Path) -> Path:
