@@ -25,6 +25,7 @@ from pathlib import Path
 from uav_lerobot.cli_args import comma_list
 from uav_lerobot.evaluation.shield_sweep import (
     BEST_JSON,
+    GRID_FLAGS,
     SWEEP_MD,
     VALIDATION_SCENES,
     SweepRun,
@@ -34,9 +35,6 @@ from uav_lerobot.evaluation.shield_sweep import (
     shield_grid,
     write_outputs,
 )
-
-#: The grid's comma-separated lists, passed to draccus as written (``off`` stays ``off``).
-GRID = ("margins", "turn_steps", "held_turns", "turn_rooms")
 
 
 @dataclass
@@ -81,7 +79,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     cfg = draccus.parse(
         SweepConfig,
-        args=verbatim_values(underscore_flags(sys.argv[1:] if argv is None else argv), GRID),
+        # The grid's lists reach draccus as written (unquoted, YAML would read "off" as False).
+        args=verbatim_values(underscore_flags(sys.argv[1:] if argv is None else argv), GRID_FLAGS),
         prog="sweep_shield.py",
     )
     try:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import asdict, replace
 from pathlib import Path
 
@@ -11,6 +11,7 @@ import pytest
 
 from uav_lerobot.data.provenance import write_sidecar
 from uav_lerobot.evaluation.shield_sweep import (
+    GRID_FLAGS,
     VALIDATION_SCENES,
     ShieldSetting,
     read_best,
@@ -20,23 +21,26 @@ from uav_lerobot.experiments import reproduce
 from uav_lerobot.experiments.reproduce import PRESETS, ReproduceConfig, Reproduction, main
 
 
-def _fake_tools(commands: list[list[str]]) -> Callable[[Sequence[object], Path], None]:
-    """A stand-in for ``reproduce.run`` that records each command; a shield sweep chooses the
-    last setting of its grid, writing its ``best.json`` and a run folder as the real one does."""
+@pytest.fixture
+def commands(monkeypatch: pytest.MonkeyPatch) -> list[list[str]]:
+    """Every CLI the reproduction would run, recorded (not run) by a stand-in for
+    ``reproduce.run``; a shield sweep chooses the last setting of its grid, writing its
+    ``best.json`` and a run folder as the real one does."""
+    recorded: list[list[str]] = []
 
     def fake(cmd: Sequence[object], log: Path) -> None:
         args = [str(c) for c in cmd]
-        commands.append(args)
+        recorded.append(args)
         if len(args) > 1 and Path(args[1]).name == "sweep_shield.py":
             flags = dict(a.removeprefix("--").split("=", 1) for a in args[2:])
-            grid = (flags[k] for k in ("margins", "turn_steps", "held_turns", "turn_rooms"))
-            chosen = shield_grid(*grid)[-1]
+            chosen = shield_grid(*(flags[k] for k in GRID_FLAGS))[-1]
             out = Path(flags["output_dir"])
             (out / chosen.label).mkdir(parents=True, exist_ok=True)
             (out / chosen.label / "results.json").write_text("{}")
             (out / "best.json").write_text(json.dumps({"setting": asdict(chosen)}))
 
-    return fake
+    monkeypatch.setattr(reproduce, "run", fake)
+    return recorded
 
 
 def test_trajectory_subsets_go_round_robin_over_scenes_and_keep_augmented_copies(
@@ -67,10 +71,8 @@ def test_the_laptop_preset_is_the_full_protocol_on_fewer_starts_and_rl_steps() -
 
 
 def test_a_bc_run_cut_off_resumes_from_its_last_checkpoint_or_starts_again(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    tmp_path: Path, commands: list[list[str]]
 ) -> None:
-    commands: list[list[str]] = []
-    monkeypatch.setattr(reproduce, "run", _fake_tools(commands))
     repro = Reproduction(ReproduceConfig(output_dir=tmp_path, preset="quick"))
     out = tmp_path / "bc_run"
     last = out / "train/checkpoints/last/pretrained_model"
@@ -94,10 +96,8 @@ def test_a_bc_run_cut_off_resumes_from_its_last_checkpoint_or_starts_again(
 
 
 def test_the_shielded_stage_on_the_full_preset_runs_the_readmes_best_evaluation(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    tmp_path: Path, commands: list[list[str]]
 ) -> None:
-    commands: list[list[str]] = []
-    monkeypatch.setattr(reproduce, "run", _fake_tools(commands))
     Reproduction(ReproduceConfig(output_dir=tmp_path, preset="full")).shielded()
     evals = {
         Path(c[-1].removeprefix("--output_dir=")).name: c[1:]
@@ -125,10 +125,8 @@ def test_the_shielded_stage_on_the_full_preset_runs_the_readmes_best_evaluation(
 
 
 def test_the_shielded_stage_chooses_its_shield_on_validation_floors_for_the_test_floors(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    tmp_path: Path, commands: list[list[str]]
 ) -> None:
-    commands: list[list[str]] = []
-    monkeypatch.setattr(reproduce, "run", _fake_tools(commands))
     Reproduction(ReproduceConfig(output_dir=tmp_path, preset="full")).shielded()
     sweeps = [c for c in commands if Path(c[1]).name == "sweep_shield.py"]
     bc_sac = tmp_path / "shielded/bc_sac/run/checkpoints/last/pretrained_model"
@@ -180,10 +178,8 @@ def test_the_shielded_stage_chooses_its_shield_on_validation_floors_for_the_test
 
 @pytest.mark.parametrize("seed", [None, 7])
 def test_a_training_seed_reaches_every_training_run_and_only_those(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, seed: int | None
+    tmp_path: Path, commands: list[list[str]], seed: int | None
 ) -> None:
-    commands: list[list[str]] = []
-    monkeypatch.setattr(reproduce, "run", _fake_tools(commands))
     config = ReproduceConfig(output_dir=tmp_path, preset="quick", training_seed=seed)
     Reproduction(config).shielded()
     seeded = {Path(c[0]).name for c in commands if any(a.startswith("--seed=") for a in c)}
@@ -197,10 +193,8 @@ def test_a_training_seed_reaches_every_training_run_and_only_those(
 
 
 def test_a_recipe_file_is_found_when_run_from_outside_the_checkout(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    tmp_path: Path, commands: list[list[str]], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    commands: list[list[str]] = []
-    monkeypatch.setattr(reproduce, "run", _fake_tools(commands))
     monkeypatch.chdir(tmp_path)
     repro = Reproduction(ReproduceConfig(output_dir=tmp_path / "out", preset="laptop"))
     repro.record_and_augment(repro.preset.shielded.recipe, tmp_path / "d/w", tmp_path / "d/a")

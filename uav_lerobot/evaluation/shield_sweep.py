@@ -43,6 +43,9 @@ from uav_lerobot.scenes.catalog import TEST_SCENES
 VALIDATION_SCENES: tuple[str, ...] = tuple(f"gen:{seed}" for seed in range(301, 325))
 #: The value of ``--turn_rooms`` that leaves the room rule off.
 ROOM_OFF = "off"
+#: The sweep script's options whose comma-separated values make the grid, in
+#: :func:`shield_grid`'s order.
+GRID_FLAGS: tuple[str, ...] = ("margins", "turn_steps", "held_turns", "turn_rooms")
 SWEEP_MD = "sweep.md"
 SWEEP_CSV = "sweep.csv"
 BEST_JSON = "best.json"

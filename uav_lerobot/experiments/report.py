@@ -14,7 +14,7 @@ from typing import Any
 import cv2
 
 from uav_lerobot.evaluation.plots import coverage_bar_chart
-from uav_lerobot.evaluation.shield_sweep import BEST_JSON, SELECTION_RULE, SWEEP_MD, read_best
+from uav_lerobot.evaluation.shield_sweep import SELECTION_RULE, SWEEP_MD, read_best
 from uav_lerobot.rl.curves import curves_figure, read_rows
 
 THESIS = json.loads((Path(__file__).with_name("thesis_results.json")).read_text())
@@ -111,10 +111,11 @@ def _single_policy_rows(
 def _validation_note(sweeps: Path) -> str:
     """Which thresholds the validation sweeps chose for BC+SAC, and where their tables are."""
     rounds = [sweeps / name for name in ("held_room", "turn_steps")]
-    if not (rounds[-1] / BEST_JSON).is_file():
+    try:
+        chosen = read_best(rounds[-1])
+    except FileNotFoundError:  # the stage has not got that far
         return ""
     tables = ", ".join(f"`{p.relative_to(sweeps.parents[1]) / SWEEP_MD}`" for p in rounds)
-    chosen = read_best(rounds[-1])
     return (
         f"The validation-chosen shield is `{chosen.label}`, the thresholds BC+SAC scored best "
         f"with on the validation floors ({SELECTION_RULE}; sweeps: {tables}).\n\n"

@@ -614,7 +614,7 @@ class Reproduction:
             f"--policy_path={policy}",
             f"--scenes={r.validation_scenes}",
             f"--starts={r.validation_starts}",
-            f"--margins={r.shield_margin}",
+            f"--margins={exact_text(r.shield_margin)}",
             f"--time_limit_s={self.preset.time_limit_s}",
             f"--workers={self.cfg.workers}",
         ]
@@ -629,14 +629,12 @@ class Reproduction:
             ],
         )
         winner = read_best(first)
-        held = exact_text(winner.held_turn)
-        round_two = shield_grid(
-            exact_text(r.shield_margin), r.sweep_turn_steps, held, winner.room_text
-        )
+        steps, held, room = r.sweep_turn_steps, exact_text(winner.held_turn), winner.room_text
+        round_two = shield_grid(exact_text(r.shield_margin), steps, held, room)
         if winner in round_two and not (second / winner.label / "results.json").exists():
             shutil.copytree(first / winner.label, second / winner.label, dirs_exist_ok=True)
-        grid = [f"--turn_steps={r.sweep_turn_steps}", f"--held_turns={held}"]
-        self.sweep(second, [*common, *grid, f"--turn_rooms={winner.room_text}"])
+        grid = [f"--turn_steps={steps}", f"--held_turns={held}", f"--turn_rooms={room}"]
+        self.sweep(second, [*common, *grid])
         return read_best(second)
 
     def sweep(self, out: Path, flags: Sequence[str]) -> None:
