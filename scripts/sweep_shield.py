@@ -25,7 +25,6 @@ from pathlib import Path
 from uav_lerobot.cli_args import comma_list
 from uav_lerobot.evaluation.shield_sweep import (
     BEST_JSON,
-    GRID_FLAGS,
     SWEEP_MD,
     VALIDATION_SCENES,
     SweepRun,
@@ -73,16 +72,10 @@ class SweepConfig:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the sweep and write its tables; exit 2 on bad flags, 1 if a run fails."""
-    import draccus
+    from uav_lerobot.cli_args import parse_config
 
-    from uav_lerobot.cli_args import underscore_flags, verbatim_values
-
-    cfg = draccus.parse(
-        SweepConfig,
-        # The grid's lists reach draccus as written (unquoted, YAML would read "off" as False).
-        args=verbatim_values(underscore_flags(sys.argv[1:] if argv is None else argv), GRID_FLAGS),
-        prog="sweep_shield.py",
-    )
+    # The grid's lists reach their str fields as written ("off" stays "off", not YAML's False).
+    cfg = parse_config(SweepConfig, sys.argv[1:] if argv is None else argv, prog="sweep_shield.py")
     try:
         if (cfg.policy_path is None) == (cfg.policy is None):
             raise ValueError("give one of --policy_path or --policy")

@@ -2,8 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import types
+import typing
 from collections.abc import Collection, Sequence
+from pathlib import Path
+
+#: What an optional text option is given to mean ``None`` (draccus's spelling).
+NULL = "null"
 
 
 def underscore_flag(arg: str) -> str:
@@ -26,17 +33,74 @@ def comma_list(value: str | None) -> list[str]:
     return [v.strip() for v in (value or "").split(",") if v.strip()]
 
 
-def verbatim_values(argv: Sequence[str], names: Collection[str]) -> list[str]:
+def verbatim_values(
+    argv: Sequence[str], names: Collection[str], nullable: Collection[str] = ()
+) -> list[str]:
     """``argv`` with the values of the options in ``names`` (``--name=value`` or ``--name
     value``) quoted, so that draccus, which reads every value as YAML, keeps them as typed:
-    unquoted, YAML reads ``off``, ``no`` or ``on`` as a boolean and a str field gets ``"False"``."""
+    unquoted, YAML reads ``off``, ``no`` or ``on`` as a boolean (a str field gets ``"False"``),
+    ``0123`` as an octal number, ``1:30`` as 90 and ``a: b`` as a mapping. The options in
+    ``nullable`` keep ``null`` unquoted, draccus's way of saying ``None``."""
     out = list(argv)
     for i, arg in enumerate(out):
         name, eq, value = arg.partition("=")
         if not name.startswith("--") or name[2:] not in names:
             continue
-        if eq:
-            out[i] = f"{name}={json.dumps(value)}"
-        elif i + 1 < len(out) and not out[i + 1].startswith("--"):
-            out[i + 1] = json.dumps(out[i + 1])
+        at = i if eq else i + 1
+        if not eq and (at >= len(out) or out[at].startswith("--")):
+            continue  # an option without a value: draccus reports it
+        value = value if eq else out[at]
+        if value == NULL and name[2:] in nullable:
+            continue
+        quoted = json.dumps(value, ensure_ascii=False)
+        out[at] = f"{name}={quoted}" if eq else quoted
     return out
+
+
+def _text_options(kind: object) -> tuple[bool, bool]:
+    """(whether an annotation is ``str`` or ``Path``, possibly optional; whether optional)."""
+    if typing.get_origin(kind) in (typing.Union, types.UnionType):
+        members = set(typing.get_args(kind))
+        optional = type(None) in members
+        members.discard(type(None))
+    else:
+        members, optional = {kind}, False
+    return bool(members) and members <= {str, Path}, optional
+
+
+def text_fields(config_class: type, prefix: str = "") -> tuple[set[str], set[str]]:
+    """The dotted option names of a draccus config's ``str`` and ``Path`` fields (nested
+    dataclasses walked), and the optional ones among them."""
+    names: set[str] = set()
+    nullable: set[str] = set()
+    hints = typing.get_type_hints(config_class)
+    for field in dataclasses.fields(config_class):
+        kind = hints[field.name]
+        if dataclasses.is_dataclass(kind):
+            inner, inner_nullable = text_fields(kind, f"{prefix}{field.name}.")
+            names |= inner
+            nullable |= inner_nullable
+            continue
+        is_text, optional = _text_options(kind)
+        if is_text:
+            names.add(prefix + field.name)
+            if optional:
+                nullable.add(prefix + field.name)
+    return names, nullable
+
+
+def parse_config[Config](
+    config_class: type[Config],
+    args: Sequence[str],
+    prog: str | None = None,
+    config_path: Path | None = None,
+) -> Config:
+    """``draccus.parse`` of ``args`` with option names underscored (:func:`underscore_flags`)
+    and every text option's value kept as written (:func:`verbatim_values`): a task, path or
+    scene list reaches its ``str``/``Path`` field unchanged, never read as a YAML boolean,
+    number or mapping. ``null`` still unsets an optional one."""
+    import draccus
+
+    names, nullable = text_fields(config_class)
+    argv = verbatim_values(underscore_flags(args), names, nullable)
+    return draccus.parse(config_class, config_path=config_path, args=argv, prog=prog)

@@ -29,9 +29,7 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-import draccus
-
-from uav_lerobot.cli_args import underscore_flags
+from uav_lerobot.cli_args import parse_config
 from uav_lerobot.data.features import OBSERVATION_FEATURES
 from uav_lerobot.envs.observations import DEPTH, SEMANTIC, resolve_observation_keys
 from uav_lerobot.pipeline.helpers import (
@@ -555,8 +553,7 @@ def run_demo(cfg: DemoConfig) -> dict:
 
 def main(argv: list[str] | None = None) -> None:
     """Entry point of ``uav-demo``."""
-    args = underscore_flags(sys.argv[1:] if argv is None else argv)
-    cfg = draccus.parse(config_class=DemoConfig, args=args)
+    cfg = parse_config(DemoConfig, sys.argv[1:] if argv is None else argv, prog="uav-demo")
     try:
         run_demo(cfg)
     except (StageError, OutputDirError) as err:

@@ -11,7 +11,12 @@ import pytest
 
 from uav_lerobot.cli_args import underscore_flags
 from uav_lerobot.data.features import decode_frame
-from uav_lerobot.data.provenance import PROVENANCE_FILE, episode_provenance, read_sidecar
+from uav_lerobot.data.provenance import (
+    PROVENANCE_FILE,
+    episode_provenance,
+    parse_task,
+    read_sidecar,
+)
 from uav_lerobot.data.record_cli import load_recipe, main, make_pilot
 from uav_lerobot.data.recorder import RecorderError, default_root
 
@@ -139,6 +144,16 @@ def test_records_resumes_and_refuses(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert seeds(root) == [5, 6, 7]
     assert main([*SHORT, "--repo-id=local/default_root", "--time-limit-s=1"]) == 0
     assert load(default_root("local/default_root"), "local/default_root").num_episodes == 1
+
+
+def test_the_task_is_recorded_as_written(tmp_path: Path) -> None:
+    """A colon would make YAML (draccus) read the flag as a mapping; the task keeps it."""
+    root = tmp_path / "ds"
+    task = "Explore the floor: find every room"
+    args = [*SHORT, "--repo-id=local/cli", f"--root={root}", "--time-limit-s=1", f"--task={task}"]
+    assert main(args) == 0
+    (stored,) = load(root).meta.episodes[0]["tasks"]
+    assert parse_task(stored)[0] == task
 
 
 def test_recipe_records_every_entry(tmp_path: Path) -> None:

@@ -81,6 +81,13 @@ def test_other_bad_flags_are_reported(capsys, tmp_path):
     assert "is not a directory" in _error(capsys, f"--policy.path={missing}")
 
 
+def test_an_output_dir_yaml_would_read_as_a_number_is_kept(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # a relative "0123" is octal 83 to YAML
+    args = ["--policy=random", "--scenes=tiny", "--starts=1", "--time-limit-s=1", "--workers=1"]
+    assert main([*args, "--output-dir=0123", "--progress=false"]) == 0
+    assert (tmp_path / "0123/results.json").is_file() and not (tmp_path / "83").exists()
+
+
 def test_plan_defaults_to_frontier_on_all_starts_of_the_test_scenes(tmp_path):
     plan = plan_evaluation(EvalConfig(output_dir=str(tmp_path)))
     assert [p.name for p in plan.policies] == ["frontier"]

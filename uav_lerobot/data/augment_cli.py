@@ -15,7 +15,7 @@ import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from uav_lerobot.cli_args import underscore_flags
+from uav_lerobot.cli_args import parse_config
 from uav_lerobot.data.augment import AugmentError, AugmentSummary, augment_dataset
 
 logger = logging.getLogger(__name__)
@@ -93,12 +93,9 @@ def run(cfg: AugmentConfig) -> AugmentSummary:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``uav-augment``; returns the exit status (2 on a usage error)."""
-    import draccus
-
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     logging.getLogger("lerobot").setLevel(logging.WARNING)
-    args = underscore_flags(sys.argv[1:] if argv is None else argv)
-    cfg = draccus.parse(config_class=AugmentConfig, args=args, prog="uav-augment")
+    cfg = parse_config(AugmentConfig, sys.argv[1:] if argv is None else argv, prog="uav-augment")
     try:
         run(cfg)
     except AugmentError as err:

@@ -16,9 +16,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-import draccus
-
-from uav_lerobot.cli_args import underscore_flags
+from uav_lerobot.cli_args import parse_config
 
 
 @dataclass
@@ -81,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
     if args[0] not in COMMANDS:
         print(f"error: unknown command {args[0]!r}: use push, pull or serve", file=sys.stderr)
         return 1
-    cfg = draccus.parse(config_class=COMMANDS[args[0]], args=underscore_flags(args[1:]))
+    cfg = parse_config(COMMANDS[args[0]], args[1:], prog=f"uav-hub {args[0]}")
     if isinstance(cfg, ServeConfig):
         from uav_lerobot.testing.hub import serve
 

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from uav_lerobot.cli_args import underscore_flags
+from uav_lerobot.cli_args import parse_config
 from uav_lerobot.data.recorder import (
     DEFAULT_TASK,
     DatasetRecorder,
@@ -397,12 +397,9 @@ def run(cfg: RecordConfig) -> list[EpisodeOutcome]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``uav-record``; returns the exit status (130 after Ctrl-C)."""
-    import draccus
-
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     logging.getLogger("lerobot").setLevel(logging.WARNING)  # codec probing chatter
-    args = underscore_flags(sys.argv[1:] if argv is None else argv)
-    cfg = draccus.parse(config_class=RecordConfig, args=args, prog="uav-record")
+    cfg = parse_config(RecordConfig, sys.argv[1:] if argv is None else argv, prog="uav-record")
     try:
         run(cfg)
     except RecorderError as err:

@@ -16,8 +16,7 @@ from __future__ import annotations
 import sys
 from collections.abc import Sequence
 
-import draccus
-
+from uav_lerobot.cli_args import parse_config
 from uav_lerobot.data.recorder import RecorderError
 from uav_lerobot.evaluation.checkpoint import CheckpointError
 from uav_lerobot.evaluation.config import EvalConfig, plan_evaluation
@@ -60,7 +59,7 @@ def normalize_argv(argv: Sequence[str]) -> list[str]:
 def main(argv: Sequence[str] | None = None) -> int:
     """Parse the flags, run the evaluation, write the outputs; print the thesis-style table."""
     args = normalize_argv(sys.argv[1:] if argv is None else argv)
-    cfg = draccus.parse(EvalConfig, args=args, prog="uav-eval")
+    cfg = parse_config(EvalConfig, args, prog="uav-eval")
     try:
         plan = plan_evaluation(cfg)
     except (ValueError, FileNotFoundError) as e:

@@ -692,13 +692,9 @@ class Reproduction:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``scripts/reproduce.py``."""
-    import draccus
+    from uav_lerobot.cli_args import parse_config
 
-    from uav_lerobot.cli_args import underscore_flags
-
-    cfg = draccus.parse(
-        ReproduceConfig, args=underscore_flags(sys.argv[1:] if argv is None else argv)
-    )
+    cfg = parse_config(ReproduceConfig, sys.argv[1:] if argv is None else argv, prog="reproduce.py")
     repro = Reproduction(cfg)
     times_file = repro.out / "stage_times.json"
     times = json.loads(times_file.read_text()) if times_file.exists() else {}

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import draccus
 
+from uav_lerobot import cli_args
 from uav_lerobot.cli_args import underscore_flags
 from uav_lerobot.rl.config import FinetuneConfig
 from uav_lerobot.rl.layout import PRETRAINED, TRAIN_CONFIG, last_checkpoint
@@ -31,8 +32,8 @@ def parse_config(argv: Sequence[str]) -> FinetuneConfig:
         if not out_flags:
             raise ValueError("--resume=true needs --output_dir=DIR (the run to continue)")
         saved = last_checkpoint(Path(out_flags[-1].split("=", 1)[1])) / PRETRAINED / TRAIN_CONFIG
-        return draccus.parse(FinetuneConfig, config_path=saved, args=args, prog=PROG)
-    return draccus.parse(FinetuneConfig, args=args, prog=PROG)
+        return cli_args.parse_config(FinetuneConfig, args, prog=PROG, config_path=saved)
+    return cli_args.parse_config(FinetuneConfig, args, prog=PROG)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

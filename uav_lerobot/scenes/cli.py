@@ -16,9 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import draccus
-
-from uav_lerobot.cli_args import underscore_flags
+from uav_lerobot.cli_args import parse_config
 from uav_lerobot.scenes.catalog import list_scenes, load_scene
 from uav_lerobot.scenes.render import floor_plan_image, write_png
 
@@ -104,9 +102,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{PROG}: unknown command '{command}'\n\n{_usage()}", file=sys.stderr)
         return 2
     config_class, run = COMMANDS[command]
-    cfg = draccus.parse(
-        config_class=config_class, args=underscore_flags(rest), prog=f"{PROG} {command}"
-    )
+    cfg = parse_config(config_class, rest, prog=f"{PROG} {command}")
     try:
         return run(cfg)
     except ValueError as exc:  # unknown scene names and invalid floor-plan files

@@ -7,13 +7,14 @@ for file size. Prints the logging time (``log_episode`` plus the flush to disk) 
 
 from __future__ import annotations
 
+import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-import draccus
 import numpy as np
 
+from uav_lerobot.cli_args import parse_config
 from uav_lerobot.mapping.cells import CellState
 from uav_lerobot.mapping.grid import GridSpec
 from uav_lerobot.scenes.catalog import load_scene
@@ -75,7 +76,7 @@ class BenchConfig:
 
 def main() -> None:
     """Log the synthetic episode ``repeats`` times to a temporary .rrd and print timings."""
-    cfg = draccus.parse(config_class=BenchConfig)
+    cfg = parse_config(BenchConfig, sys.argv[1:], prog="bench_viz")
     episode = synthetic_episode(cfg.steps, cfg.scene, cfg.grid_every)
     times = []
     with tempfile.TemporaryDirectory() as tmp:

@@ -21,8 +21,7 @@ from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
 
-import draccus
-
+from uav_lerobot.cli_args import parse_config
 from uav_lerobot.viz.blueprint import episode_blueprint
 from uav_lerobot.viz.episode import GRID_EVERY, Episode
 from uav_lerobot.viz.logger import log_episode
@@ -115,7 +114,7 @@ def run(cfg: VizConfig) -> Episode:
 def main(argv: list[str] | None = None) -> None:
     """Entry point of ``uav-viz``."""
     args = normalise_args(sys.argv[1:] if argv is None else argv)
-    cfg = draccus.parse(config_class=VizConfig, args=args)
+    cfg = parse_config(VizConfig, args, prog="uav-viz")
     try:
         run(cfg)
     except (ValueError, RuntimeError, FileNotFoundError) as err:
