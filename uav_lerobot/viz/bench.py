@@ -76,7 +76,7 @@ class BenchConfig:
 
 def main() -> None:
     """Log the synthetic episode ``repeats`` times to a temporary .rrd and print timings."""
-    cfg = parse_config(BenchConfig, sys.argv[1:], prog="bench_viz")
+    cfg = parse_config(BenchConfig, sys.argv[1:], prog="python -m uav_lerobot.viz.bench")
     episode = synthetic_episode(cfg.steps, cfg.scene, cfg.grid_every)
     times = []
     with tempfile.TemporaryDirectory() as tmp:
