@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import json
+import signal
+import subprocess
+import sys
+import time
 from collections.abc import Sequence
 from dataclasses import asdict, replace
 from pathlib import Path
@@ -208,6 +212,58 @@ def test_bad_options_are_refused() -> None:
     with pytest.raises(ValueError, match="unknown stage"):
         ReproduceConfig(stages="data,fly")
     assert ReproduceConfig(stages="report,data").stage_list == ["data", "report"]
+
+
+def test_a_stopped_stage_still_adds_its_time_and_a_resumed_one_sums_them(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    out = tmp_path / "out"
+    argv = ["--preset=quick", "--stages=data", f"--output_dir={out}"]
+
+    def stopped(self: Reproduction) -> None:
+        time.sleep(0.2)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(Reproduction, "data", stopped)
+    with pytest.raises(KeyboardInterrupt):
+        main(argv)
+    first = json.loads((out / "stage_times.json").read_text())["data"]
+    assert first >= 0.2
+    monkeypatch.setattr(Reproduction, "data", lambda self: time.sleep(0.1))
+    assert main(argv) == 0
+    second = json.loads((out / "stage_times.json").read_text())["data"]
+    assert second >= first + 0.05  # the sum of both, each rounded to 0.1 s
+
+
+def test_sigterm_stops_the_running_cli_and_records_the_stage_time(tmp_path: Path) -> None:
+    out = tmp_path / "stopped"
+    proc = subprocess.Popen(
+        [sys.executable, str(reproduce.REPO / "scripts/reproduce.py"), "--preset=quick"]
+        + ["--stages=data", f"--output_dir={out}"],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    assert proc.stdout is not None
+    for line in proc.stdout:  # the first CLI (uav-record) has started
+        if line.startswith("$ "):
+            break
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGTERM)
+    rest = proc.communicate(timeout=60)[0]
+    assert proc.returncode == 128 + signal.SIGTERM
+    assert "== stage data:" in rest and "not finished" in rest
+    assert json.loads((out / "stage_times.json").read_text())["data"] >= 1.0
+    still_running = [
+        c for c in Path("/proc").glob("[0-9]*/cmdline") if str(out) in _read_cmdline(c)
+    ]
+    assert not still_running, "the CLI the stage ran outlived reproduce.py"
+
+
+def _read_cmdline(path: Path) -> str:
+    try:
+        return path.read_bytes().replace(b"\0", b" ").decode(errors="replace")
+    except OSError:  # the process ended while we looked
+        return ""
 
 
 @pytest.mark.slow

@@ -22,7 +22,8 @@ outputs exist, so an interrupted run continues where it stopped):
 - ``report``: markdown tables next to the thesis's figures and bar charts, in ``OUTPUT/report``.
 
 Every step is the real CLI a user would type (printed before it runs). ``stage_times.json``
-records each stage's wall time. ``--preset=quick`` runs the same stages on the tiny scene in a
+records each stage's wall time, summed over the invocations that ran it (a stopped one
+included). ``--preset=quick`` runs the same stages on the tiny scene in a
 few minutes (what the test runs).
 """
 
@@ -31,6 +32,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -698,18 +700,40 @@ def main(argv: Sequence[str] | None = None) -> int:
     repro = Reproduction(cfg)
     times_file = repro.out / "stage_times.json"
     times = json.loads(times_file.read_text()) if times_file.exists() else {}
-    for stage in cfg.stage_list:
-        print(f"== stage {stage} ==", flush=True)
-        start = time.perf_counter()
-        try:
-            getattr(repro, stage)()
-        except (RuntimeError, ValueError) as err:
-            print(f"reproduce: stage {stage} failed: {err}", file=sys.stderr)
+    # A stopped run still adds the time its stage ran: SIGTERM unwinds like an exit, which
+    # also kills the CLI running at the time (subprocess.run kills it on the way out).
+    previous_handler = signal.signal(signal.SIGTERM, _exit_on_sigterm)
+    try:
+        if not all(_run_stage(repro, stage, times, times_file) for stage in cfg.stage_list):
             return 1
-        elapsed = time.perf_counter() - start
-        times[stage] = round(times.get(stage, 0.0) + elapsed, 1)  # resumed stages accumulate
-        repro.out.mkdir(parents=True, exist_ok=True)
-        times_file.write_text(json.dumps(times, indent=2) + "\n")
-        print(f"== stage {stage}: {elapsed:.0f} s ==", flush=True)
+    finally:
+        signal.signal(signal.SIGTERM, previous_handler)
     print(f"reproduce: outputs in {repro.out} (report: {repro.out / 'report'})")
     return 0
+
+
+def _run_stage(repro: Reproduction, stage: str, times: dict[str, float], times_file: Path) -> bool:
+    """Run ``stage``; whether it finished. Its wall time is added to ``times`` (written to
+    ``times_file``) whether it finished, failed or was stopped, so a resumed stage records
+    the sum over every invocation that ran it."""
+    print(f"== stage {stage} ==", flush=True)
+    start = time.perf_counter()
+    finished = False
+    try:
+        getattr(repro, stage)()
+        finished = True
+    except (RuntimeError, ValueError) as err:
+        print(f"reproduce: stage {stage} failed: {err}", file=sys.stderr)
+    finally:
+        elapsed = time.perf_counter() - start
+        times[stage] = round(times.get(stage, 0.0) + elapsed, 1)
+        repro.out.mkdir(parents=True, exist_ok=True)
+        times_file.write_text(json.dumps(times, indent=2) + "\n")
+        ending = "" if finished else " (not finished; counted in its total)"
+        print(f"== stage {stage}: {elapsed:.0f} s{ending} ==", flush=True)
+    return finished
+
+
+def _exit_on_sigterm(signum: int, frame: object) -> None:
+    """Turn SIGTERM into ``SystemExit(143)`` so the running stage's time is still recorded."""
+    raise SystemExit(128 + signum)
