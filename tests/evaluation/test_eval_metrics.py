@@ -3,6 +3,8 @@
 import math
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from uav_lerobot.evaluation.metrics import (
     EpisodeRecord,
@@ -10,6 +12,7 @@ from uav_lerobot.evaluation.metrics import (
     mean_stat,
     rate_stat,
     report_times,
+    spearman_rho,
     stalled_time,
     summarize,
     wilson_interval,
@@ -153,3 +156,38 @@ def test_episode_record_to_dict_is_json_ready():
     assert d["return"] == 1.0 and "episode_return" not in d
     assert d["start_pose"] == [1.0, 2.0, 0.0]
     assert d["coverage_at"] == {"60": 40.0, "1500": 80.0}
+
+
+_distinct = st.lists(st.integers(-1000, 1000), min_size=2, max_size=12, unique=True)
+
+
+@given(_distinct)
+def test_spearman_is_one_with_any_increasing_map_and_minus_one_with_a_decreasing_one(
+    x: list[int],
+) -> None:
+    assert spearman_rho(x, [v**3 + 2 * v for v in x]) == pytest.approx(1.0)
+    assert spearman_rho(x, [-(v**3) - 5 for v in x]) == pytest.approx(-1.0)
+
+
+@given(st.lists(st.tuples(st.integers(0, 5), st.integers(0, 5)), min_size=2, max_size=12))
+def test_spearman_is_symmetric_and_bounded_or_nan_for_a_constant_side(
+    pairs: list[tuple[int, int]],
+) -> None:
+    x, y = [a for a, _ in pairs], [b for _, b in pairs]
+    rho = spearman_rho(x, y)
+    if len(set(x)) == 1 or len(set(y)) == 1:
+        assert math.isnan(rho)
+    else:
+        assert -1.0 - 1e-12 <= rho <= 1.0 + 1e-12
+        assert spearman_rho(y, x) == pytest.approx(rho)
+
+
+def test_spearman_matches_hand_computed_values_with_and_without_ties() -> None:
+    # The full ablation's mean coverages against the thesis's (README): sum d^2 = 38 of 6.
+    ours = [15.8, 25.2, 16.1, 18.0, 29.9, 27.1]
+    thesis = [33.7, 13.9, 13.7, 48.8, 19.7, 15.1]
+    assert spearman_rho(ours, thesis) == pytest.approx(1 - 6 * 38 / (6 * 35))
+    # Ties share their average rank (2.5, 2.5): Pearson of the ranks, 4.5 / sqrt(4.5 * 5).
+    assert spearman_rho([1, 2, 2, 3], [1, 2, 3, 4]) == pytest.approx(4.5 / math.sqrt(22.5))
+    with pytest.raises(ValueError, match="equal-length"):
+        spearman_rho([1, 2], [1, 2, 3])

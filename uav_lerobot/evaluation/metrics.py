@@ -139,6 +139,28 @@ def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, floa
     return (max(0.0, centre - half), min(1.0, centre + half))
 
 
+def spearman_rho(x: Sequence[float], y: Sequence[float]) -> float:
+    """Spearman's rank correlation of paired values (ties get their average rank); NaN when
+    either side is constant, as its ranks then carry no order."""
+    if len(x) != len(y) or len(x) < 2:
+        raise ValueError(
+            f"need two equal-length sequences of >= 2 values, got {len(x)} and {len(y)}"
+        )
+    rx, ry = _average_ranks(x), _average_ranks(y)
+    dx, dy = rx - rx.mean(), ry - ry.mean()
+    scale = math.sqrt(float(dx @ dx) * float(dy @ dy))
+    return float(dx @ dy) / scale if scale > 0 else math.nan
+
+
+def _average_ranks(values: Sequence[float]) -> np.ndarray:
+    v = np.asarray(values, dtype=np.float64)
+    ranks = np.empty(v.size)
+    ranks[np.argsort(v, kind="stable")] = np.arange(1, v.size + 1)
+    for tied in np.unique(v):
+        ranks[v == tied] = ranks[v == tied].mean()
+    return ranks
+
+
 def rate_stat(flags: Sequence[bool]) -> RateStat:
     """Percentage of true flags and its Wilson 95 % interval (%)."""
     n = len(flags)

@@ -7,12 +7,14 @@ scenes were Isaac Sim offices; ours are different floors, so compare orderings a
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import cv2
 
+from uav_lerobot.evaluation.metrics import spearman_rho
 from uav_lerobot.evaluation.plots import coverage_bar_chart
 from uav_lerobot.evaluation.shield_sweep import SELECTION_RULE, SWEEP_MD, read_best
 from uav_lerobot.rl.curves import curves_figure, read_rows
@@ -54,13 +56,61 @@ def _cell(summary: Mapping[str, Any]) -> str:
     )
 
 
-def _thesis_cell(table: str, setting: str, scene: str) -> str:
+def _thesis_row(table: str, setting: str, scene: str) -> Mapping[str, Any] | None:
+    """The thesis's figures for ``setting`` on the scene paired with ours, if it has them."""
     for row in THESIS[table]:
         if row["setting"] == setting and row["scene"] == THESIS_SCENES.get(scene):
-            cov = row["coverage"]
-            spread = f" ± {cov[1]:.1f}" if cov[1] is not None else ""
-            return f"{cov[0]:.1f}{spread} | {row['collision_rate']:.1f} | {row['success_rate']:.1f}"
-    return "- | - | -"
+            return row
+    return None
+
+
+def _thesis_cell(table: str, setting: str, scene: str) -> str:
+    row = _thesis_row(table, setting, scene)
+    if row is None:
+        return "- | - | -"
+    cov = row["coverage"]
+    spread = f" ± {cov[1]:.1f}" if cov[1] is not None else ""
+    return f"{cov[0]:.1f}{spread} | {row['collision_rate']:.1f} | {row['success_rate']:.1f}"
+
+
+def _rho(x: Sequence[float], y: Sequence[float]) -> str:
+    rho = spearman_rho(x, y)
+    return "undefined (one side is constant)" if math.isnan(rho) else f"{rho:.2f}"
+
+
+def _ordering_note(
+    table: str, chart: Mapping[str, Mapping[str, tuple[float, float]]], by_count: bool = False
+) -> str:
+    """Ours and the thesis's ordering of the settings by mean coverage over the paired scenes,
+    and Spearman's rho between them (and, ``by_count``, of coverage with the setting as a
+    number); empty when fewer than three settings have the thesis's figures."""
+    ours, theirs = {}, {}
+    for setting, per_scene in chart.items():
+        scenes = sorted(s for s in per_scene if s in THESIS_SCENES)
+        rows = [_thesis_row(table, setting, s) for s in scenes]
+        if scenes and all(r is not None for r in rows):
+            ours[setting] = sum(per_scene[s][0] for s in scenes) / len(scenes)
+            theirs[setting] = sum(r["coverage"][0] for r in rows if r is not None) / len(rows)
+    if len(ours) < 3:
+        return ""
+    settings = list(ours)
+
+    def order(cov: Mapping[str, float]) -> str:
+        return " > ".join(sorted(settings, key=lambda s: -cov[s]))
+
+    ours_cov, theirs_cov = [ours[s] for s in settings], [theirs[s] for s in settings]
+    note = (
+        f"Ordered by mean coverage over the paired scenes: ours {order(ours)}; the thesis's "
+        f"{order(theirs)}. Spearman's rho between the two: {_rho(ours_cov, theirs_cov)} "
+        f"({len(settings)} settings)"
+    )
+    if by_count:
+        counts = [float(s) for s in settings]
+        note += (
+            f"; of coverage with the number: ours {_rho(counts, ours_cov)}, the thesis's "
+            f"{_rho(counts, theirs_cov)}"
+        )
+    return note + ".\n\n"
 
 
 _HEADER = (
@@ -167,6 +217,7 @@ def write_report(
         if rows:
             command = f"{reproduce} --stages=data,{stage}"
             parts.append(_table(title, command, what, stage, rows))
+            parts.append(_ordering_note(stage, chart, by_count=stage == "trajectories"))
             _write_png(
                 report / f"{stage}_coverage.png",
                 coverage_bar_chart(
