@@ -176,6 +176,7 @@ def test_help_explains_the_flags():
         "--shield_turn_steps",
         "--shield_held_turn",
         "--shield_turn_room",
+        "--resume",
         "window_frontier (memoryless), random",
     ):
         assert flag in out

@@ -1,8 +1,10 @@
 """Real ``uav-eval`` runs on the tiny scene: output files and schemas, determinism across
 worker counts, Ctrl-C, and recording the rollouts into a LeRobot dataset."""
 
+import contextlib
 import csv
 import json
+import pickle
 import re
 import signal
 import subprocess
@@ -16,6 +18,7 @@ import numpy as np
 import pytest
 
 from uav_lerobot.evaluation.config import EvalConfig, PolicyArgs, plan_evaluation
+from uav_lerobot.evaluation.journal import JOURNAL
 from uav_lerobot.evaluation.pipeline import evaluate
 
 CLI = [sys.executable, "-m", "uav_lerobot.evaluation.cli"]
@@ -186,6 +189,20 @@ def test_ctrl_c_stops_the_workers_and_keeps_finished_episodes(tmp_path):
     assert results["complete"] is False
     assert len(results["episodes"]) == int(match.group(1)) >= 1
     assert "Interrupted" in (out / "results.md").read_text()
+    # Every finished episode is in the journal, from which --resume=true would go on.
+    with (out / JOURNAL).open("rb") as f:
+        pickle.load(f)  # the header
+        journaled = []
+        with contextlib.suppress(EOFError):
+            while True:
+                journaled.append(pickle.load(f)[1].record.to_dict())
+
+    def key(e: dict) -> tuple:
+        return e["policy"], e["scene"], e["start_index"]
+
+    assert sorted(json.loads(json.dumps(journaled)), key=key) == sorted(
+        results["episodes"], key=key
+    )
 
 
 @pytest.mark.slow

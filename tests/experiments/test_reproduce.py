@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 
 from uav_lerobot.data.provenance import write_sidecar
+from uav_lerobot.evaluation.journal import JOURNAL
 from uav_lerobot.evaluation.shield_sweep import (
     GRID_FLAGS,
     VALIDATION_SCENES,
@@ -96,6 +97,21 @@ def test_a_bc_run_cut_off_resumes_from_its_last_checkpoint_or_starts_again(
         "--steps=40",
     ]
     repro.lerobot_train(out, ["--policy.loss=l2"], steps=40, saves=4)
+    assert commands == []  # finished: cached
+
+
+def test_an_evaluation_cut_off_goes_on_from_its_journal(
+    tmp_path: Path, commands: list[list[str]]
+) -> None:
+    repro = Reproduction(ReproduceConfig(output_dir=tmp_path, preset="quick"))
+    out = tmp_path / "rl/eval"
+    repro.evaluate(out, ["--policy=frontier"])
+    assert "--resume=true" not in commands.pop()  # a first run starts afresh
+    (out / ".evaluated").unlink()
+    (out / JOURNAL).write_bytes(b"")  # cut off: the journal of its finished episodes is there
+    repro.evaluate(out, ["--policy=frontier"])
+    assert commands.pop()[-2:] == ["--resume=true", f"--output_dir={out}"]
+    repro.evaluate(out, ["--policy=frontier"])
     assert commands == []  # finished: cached
 
 

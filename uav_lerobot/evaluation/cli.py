@@ -20,6 +20,7 @@ from uav_lerobot.cli_args import parse_config
 from uav_lerobot.data.recorder import RecorderError
 from uav_lerobot.evaluation.checkpoint import CheckpointError
 from uav_lerobot.evaluation.config import EvalConfig, plan_evaluation
+from uav_lerobot.evaluation.journal import JournalError
 from uav_lerobot.evaluation.pipeline import evaluate, write_outputs
 from uav_lerobot.evaluation.report import RESULTS_MD
 
@@ -73,7 +74,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     try:
         result = evaluate(plan)
-    except (RecorderError, CheckpointError) as e:
+    except (RecorderError, CheckpointError, JournalError) as e:
         print(f"uav-eval: error: {e}", file=sys.stderr)
         return 2
     write_outputs(result)

@@ -39,7 +39,8 @@ class EvalConfig:
     Flags may be spelled with dashes or underscores (--time-limit-s / --time_limit_s).
     --policy=X is short for --policy.name=X (not a config file, despite the line above);
     --policy.path may be repeated. Outputs: results.json/.csv/.md, episodes.csv,
-    coverage_by_scene.png and visitation/<policy>__<scene>.png (see docs/evaluation.md).
+    coverage_by_scene.png and visitation/<policy>__<scene>.png, and episodes.journal, from
+    which --resume=true goes on after a cut-off run (see docs/evaluation.md).
     """
 
     policy: PolicyArgs = field(default_factory=PolicyArgs)
@@ -94,6 +95,9 @@ class EvalConfig:
     record_root: str | None = None
     # Append to an existing dataset there instead of refusing it.
     record_resume: bool = False
+    # Go on from the episodes that a cut-off run with the same flags left in --output_dir (its
+    # episodes.journal) and run only the rest; without it the run starts over.
+    resume: bool = False
     # Show a progress bar.
     progress: bool = True
 
@@ -170,6 +174,13 @@ def plan_evaluation(cfg: EvalConfig) -> EvalPlan:
         )
     if cfg.record_root is not None and cfg.record_repo_id is None:
         raise ValueError("--record_root needs --record_repo_id")
+    if cfg.resume and cfg.output_dir is None:
+        raise ValueError("--resume needs --output_dir: the folder of the run to go on from")
+    if cfg.resume and cfg.record_repo_id is not None:
+        raise ValueError(
+            "--resume does not go with --record_repo_id (the episodes taken from the journal "
+            "have no frames to record): record with a run that starts over"
+        )
     shield = shield_from_flags(
         "", cfg.shield_margin, cfg.shield_turn_steps, cfg.shield_held_turn, cfg.shield_turn_room
     )

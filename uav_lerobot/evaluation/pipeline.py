@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import contextlib
 import re
+import sys
 import time
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 from uav_lerobot.data.recorder import DatasetRecorder
 from uav_lerobot.evaluation.config import EvalPlan
+from uav_lerobot.evaluation.journal import JOURNAL, EpisodeJournal, journal_key
 from uav_lerobot.evaluation.plots import coverage_bar_chart, visitation_figure
 from uav_lerobot.evaluation.report import ALL_SCENES, EvaluationResult, write_reports
 from uav_lerobot.evaluation.runner import EpisodeOutput, run_jobs
@@ -80,20 +82,48 @@ def save_recording(recorder: DatasetRecorder, out: EpisodeOutput) -> int:
 def evaluate(plan: EvalPlan) -> EvaluationResult:
     """Run every episode of ``plan`` (on ``plan.config.workers`` processes) and aggregate.
 
-    With recording, every rollout is committed to the dataset in job order as it comes.
+    Each finished episode goes into the output folder's journal as it comes; with
+    ``--resume`` the episodes already there are taken from it and only the rest run. With
+    recording, every rollout is committed to the dataset in job order as it comes.
     After Ctrl-C the result holds the episodes that finished and ``complete`` is False.
     """
     start = time.perf_counter()
-    with _recorder(plan) as recorder:
-        outputs, complete = run_jobs(
-            plan.run_settings(),
-            plan.jobs,
-            plan.config.workers,
-            progress=plan.config.progress,
-            on_output=None if recorder is None else lambda out: save_recording(recorder, out),
-            ordered=recorder is not None,
+    settings, jobs = plan.run_settings(), plan.jobs
+    journal = EpisodeJournal(
+        plan.output_dir / JOURNAL, journal_key(settings, jobs), resume=plan.config.resume
+    )
+    finished = {out.job for out in journal.done}
+    todo = [job for job in jobs if job not in finished]
+    if finished:
+        print(
+            f"uav-eval: going on from {len(finished)} of {len(jobs)} episodes in {journal.path}",
+            file=sys.stderr,
         )
-    return collect(plan, outputs, complete, time.perf_counter() - start)
+
+    def wall_time_s() -> float:
+        return journal.elapsed_s + time.perf_counter() - start
+
+    outputs: list[EpisodeOutput] = []
+    complete = True
+    if todo:
+        with _recorder(plan) as recorder:
+
+            def on_output(out: EpisodeOutput) -> None:
+                if recorder is not None:
+                    save_recording(recorder, out)
+                journal.append(out, wall_time_s())
+
+            outputs, complete = run_jobs(
+                settings,
+                todo,
+                plan.config.workers,
+                progress=plan.config.progress,
+                on_output=on_output,
+                ordered=recorder is not None,
+            )
+    order = {job: i for i, job in enumerate(jobs)}
+    merged = sorted([*journal.done, *outputs], key=lambda out: order[out.job])
+    return collect(plan, merged, complete, wall_time_s())
 
 
 def write_figures(result: EvaluationResult, output_dir: Path) -> list[Path]:
