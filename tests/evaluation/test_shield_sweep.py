@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 
 from uav_lerobot.evaluation.cli import normalize_argv
 from uav_lerobot.evaluation.config import EvalConfig, plan_evaluation
+from uav_lerobot.evaluation.journal import JOURNAL
 from uav_lerobot.evaluation.metrics import EpisodeRecord
 from uav_lerobot.evaluation.report import write_episodes_csv
 from uav_lerobot.evaluation.shield_sweep import (
@@ -169,6 +170,16 @@ def test_a_folder_holding_another_run_is_refused(tmp_path: Path) -> None:
         other.reusable(setting, out)
     with pytest.raises(ValueError, match="its shield differ"):
         run.reusable(ShieldSetting(0.1, 12, 0.15, None), out)
+
+
+def test_a_setting_cut_off_goes_on_from_its_journal(tmp_path: Path) -> None:
+    setting = ShieldSetting(0.1, 12, 0.15, 0.0)
+    run = SweepRun(("--policy=random",), ("tiny",), 1, 20.0, 0, 1)
+    out = tmp_path / setting.label
+    assert "--resume=true" not in run.command(setting, out)
+    out.mkdir()
+    (out / JOURNAL).write_bytes(b"")
+    assert run.command(setting, out)[-2:] == ["--resume=true", f"--output_dir={out}"]
 
 
 def _sweep(tmp_path: Path, *args: str) -> subprocess.CompletedProcess[str]:
