@@ -98,6 +98,16 @@ def test_resume_runs_only_the_missing_episodes_and_ends_as_an_uninterrupted_run(
     assert len(_entries(out / JOURNAL)) == 4  # the torn frame was cut away, two were added
 
 
+def test_resuming_a_finished_run_runs_nothing_and_gives_its_results(full_run, tmp_path):
+    result, full_out = full_run
+    out = tmp_path / "finished"
+    _cut_off(full_out, out, keep=4)
+    resumed = evaluate(plan_evaluation(_config(out, resume=True, workers=2)))
+    assert resumed.complete
+    assert [r.to_dict() for r in resumed.records] == [r.to_dict() for r in result.records]
+    assert len(_entries(out / JOURNAL)) == 4
+
+
 def test_without_resume_a_run_starts_over(full_run, tmp_path):
     _, full_out = full_run
     out = tmp_path / "again"

@@ -25,6 +25,11 @@ class JournalError(ValueError):
     """A journal that cannot be resumed from: not one, or written by another evaluation."""
 
 
+def resume_flags(output_dir: Path) -> list[str]:
+    """``uav-eval``'s ``--resume=true`` when ``output_dir`` holds a journal of a cut-off run."""
+    return ["--resume=true"] if (output_dir / JOURNAL).exists() else []
+
+
 def journal_key(settings: RunSettings, jobs: Sequence[EpisodeJob]) -> str:
     """A digest of everything that decides the episodes' outcomes (frozen dataclass reprs)."""
     return hashlib.sha256(repr((settings, tuple(jobs))).encode()).hexdigest()
@@ -67,10 +72,8 @@ class EpisodeJournal:
             while True:
                 try:
                     elapsed_s, output = pickle.load(f)
-                except EOFError:
-                    break
-                except (pickle.UnpicklingError, ValueError, TypeError):
-                    break  # a frame cut short by a kill
+                except (EOFError, pickle.UnpicklingError, ValueError, TypeError):
+                    break  # the end, or a frame cut short by a kill
                 self.done.append(output)
                 self.elapsed_s = elapsed_s
                 good = f.tell()

@@ -103,24 +103,21 @@ def evaluate(plan: EvalPlan) -> EvaluationResult:
     def wall_time_s() -> float:
         return journal.elapsed_s + time.perf_counter() - start
 
-    outputs: list[EpisodeOutput] = []
-    complete = True
-    if todo:
-        with _recorder(plan) as recorder:
+    with _recorder(plan) as recorder:
 
-            def on_output(out: EpisodeOutput) -> None:
-                if recorder is not None:
-                    save_recording(recorder, out)
-                journal.append(out, wall_time_s())
+        def on_output(out: EpisodeOutput) -> None:
+            if recorder is not None:
+                save_recording(recorder, out)
+            journal.append(out, wall_time_s())
 
-            outputs, complete = run_jobs(
-                settings,
-                todo,
-                plan.config.workers,
-                progress=plan.config.progress,
-                on_output=on_output,
-                ordered=recorder is not None,
-            )
+        outputs, complete = run_jobs(
+            settings,
+            todo,
+            plan.config.workers,
+            progress=plan.config.progress,
+            on_output=on_output,
+            ordered=recorder is not None,
+        )
     order = {job: i for i, job in enumerate(jobs)}
     merged = sorted([*journal.done, *outputs], key=lambda out: order[out.job])
     return collect(plan, merged, complete, wall_time_s())

@@ -307,7 +307,7 @@ def run_jobs(
         total=len(jobs), desc="episodes", unit="ep", disable=not progress, dynamic_ncols=True
     )
     complete = True
-    outputs = _outputs(settings, jobs, min(workers, len(jobs)), ordered)
+    outputs = _outputs(settings, jobs, max(1, min(workers, len(jobs))), ordered)
     try:
         for out in outputs:
             if on_output is not None:

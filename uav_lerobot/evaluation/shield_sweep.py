@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from uav_lerobot.cli_args import comma_list
-from uav_lerobot.evaluation.journal import JOURNAL
+from uav_lerobot.evaluation.journal import resume_flags
 from uav_lerobot.evaluation.metrics import EpisodeRecord, format_time
 from uav_lerobot.evaluation.paired import (
     PairedComparison,
@@ -159,7 +159,6 @@ class SweepRun:
     def command(self, setting: ShieldSetting, out: Path) -> list[str]:
         """The ``uav-eval`` command of one setting into ``out``, going on from the episodes
         of a run that was cut off there."""
-        resume = ["--resume=true"] if (out / JOURNAL).exists() else []
         return [
             str(Path(sys.executable).parent / "uav-eval"),
             *self.policy_flags,
@@ -170,7 +169,7 @@ class SweepRun:
             f"--seed={self.seed}",
             f"--workers={self.workers}",
             "--progress=false",
-            *resume,
+            *resume_flags(out),
             f"--output_dir={out}",
         ]
 

@@ -44,7 +44,7 @@ import yaml
 
 from uav_lerobot.data.features import DEPTH_KEY, SEMANTIC_KEY
 from uav_lerobot.data.provenance import read_sidecar
-from uav_lerobot.evaluation.journal import JOURNAL
+from uav_lerobot.evaluation.journal import resume_flags
 from uav_lerobot.evaluation.shield_sweep import (
     VALIDATION_SCENES,
     ShieldSetting,
@@ -422,7 +422,6 @@ class Reproduction:
         that was cut off; its ``results.json``."""
         p = self.preset
         starts = [] if p.eval_starts is None else [f"--starts={p.eval_starts}"]
-        resume = ["--resume=true"] if (out / JOURNAL).exists() else []
         cached(
             out / ".evaluated",
             lambda: run(
@@ -434,7 +433,7 @@ class Reproduction:
                     f"--time_limit_s={p.time_limit_s}",
                     f"--workers={self.cfg.workers}",
                     "--progress=false",
-                    *resume,
+                    *resume_flags(out),
                     f"--output_dir={out}",
                 ],
                 out.parent / "log.txt",
