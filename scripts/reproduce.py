@@ -5,12 +5,12 @@
     .venv/bin/python scripts/reproduce.py --preset=laptop        # 10 starts/scene, 100k RL steps
     .venv/bin/python scripts/reproduce.py --preset=quick         # the same on the tiny scene
 
-See ``uav_lerobot/experiments/reproduce.py`` and the README's results section.
+See ``lab/reproduce.py`` and the README's results section.
 """
 
 import sys
 
-from uav_lerobot.experiments.reproduce import main
+from lab.reproduce import main
 
 if __name__ == "__main__":
     sys.exit(main())

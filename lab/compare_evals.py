@@ -2,8 +2,8 @@
 
 Usage::
 
-    python scripts/compare_evals.py BASE OTHER
-    python scripts/compare_evals.py bc_seed0,bc_seed1 bc_sac_seed0,bc_sac_seed1  # pooled seeds
+    python lab/compare_evals.py BASE OTHER
+    python lab/compare_evals.py bc_seed0,bc_seed1 bc_sac_seed0,bc_sac_seed1  # pooled seeds
 
 ``BASE`` and ``OTHER`` are ``uav-eval`` output folders (or their ``episodes.csv``), comma-separated
 to pool several runs per side; the i-th run of one side is paired with the i-th of the other.
@@ -11,7 +11,7 @@ Folders joined with ``+`` are parts of one run (its floors evaluated by separate
 Prints each side's success (Wilson 95 % interval), per-scene success and coverage, AUC,
 collisions and median time of a success, then OTHER minus BASE: successes gained and lost per
 scene, starts failed by both, and the mean per-start differences of ``--metrics`` with their
-95 % intervals. See ``uav_lerobot/evaluation/paired.py``.
+95 % intervals. See ``lab/paired.py``.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from uav_lerobot.evaluation.paired import (
+from lab.paired import (
     DEFAULT_METRICS,
     compare_paired,
     load_run,

@@ -13,17 +13,17 @@ from pathlib import Path
 
 import pytest
 
-from uav_lerobot.data.provenance import write_sidecar
-from uav_lerobot.evaluation.journal import JOURNAL
-from uav_lerobot.evaluation.shield_sweep import (
+from lab import reproduce
+from lab.reproduce import PRESETS, ReproduceConfig, Reproduction, main
+from lab.shield_sweep import (
     GRID_FLAGS,
     VALIDATION_SCENES,
     ShieldSetting,
     read_best,
     shield_grid,
 )
-from uav_lerobot.experiments import reproduce
-from uav_lerobot.experiments.reproduce import PRESETS, ReproduceConfig, Reproduction, main
+from uav_lerobot.data.provenance import write_sidecar
+from uav_lerobot.evaluation.journal import JOURNAL
 
 
 @pytest.fixture

@@ -1,4 +1,4 @@
-"""The shield sweep (uav_lerobot/evaluation/shield_sweep.py, scripts/sweep_shield.py): its grid,
+"""The shield sweep (lab/shield_sweep.py, lab/sweep_shield.py): its grid,
 the flags it gives uav-eval, the selection rule, and the script running the real uav-eval."""
 
 import json
@@ -12,12 +12,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from uav_lerobot.evaluation.cli import normalize_argv
-from uav_lerobot.evaluation.config import EvalConfig, plan_evaluation
-from uav_lerobot.evaluation.journal import JOURNAL
-from uav_lerobot.evaluation.metrics import EpisodeRecord
-from uav_lerobot.evaluation.report import write_episodes_csv
-from uav_lerobot.evaluation.shield_sweep import (
+from lab.shield_sweep import (
     ShieldSetting,
     SweepRun,
     check_scenes,
@@ -26,6 +21,11 @@ from uav_lerobot.evaluation.shield_sweep import (
     shield_grid,
     write_outputs,
 )
+from uav_lerobot.evaluation.cli import normalize_argv
+from uav_lerobot.evaluation.config import EvalConfig, plan_evaluation
+from uav_lerobot.evaluation.journal import JOURNAL
+from uav_lerobot.evaluation.metrics import EpisodeRecord
+from uav_lerobot.evaluation.report import write_episodes_csv
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -183,7 +183,7 @@ def test_a_setting_cut_off_goes_on_from_its_journal(tmp_path: Path) -> None:
 
 
 def _sweep(tmp_path: Path, *args: str) -> subprocess.CompletedProcess[str]:
-    script = REPO / "scripts/sweep_shield.py"
+    script = REPO / "lab/sweep_shield.py"
     base = ["--policy=random", "--scenes=tiny", "--starts=1", "--time_limit_s=20", "--workers=1"]
     return subprocess.run(
         [sys.executable, str(script), *base, f"--output_dir={tmp_path}", *args],
@@ -250,7 +250,7 @@ def test_the_script_rebuilds_the_published_sweeps_from_their_runs(
     out = subprocess.run(
         [
             sys.executable,
-            str(REPO / "scripts/sweep_shield.py"),
+            str(REPO / "lab/sweep_shield.py"),
             f"--policy_path={checkpoint}",  # as recorded in the runs; not read when reused
             *grid,
             f"--output_dir={tmp_path}",

@@ -1,5 +1,5 @@
 """Start-for-start comparison of uav-eval runs: the episodes.csv round trip, pairing, the
-paired statistics and their laws, and scripts/compare_evals.py on committed result files."""
+paired statistics and their laws, and lab/compare_evals.py on committed result files."""
 
 import math
 import subprocess
@@ -11,8 +11,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from uav_lerobot.evaluation.metrics import EpisodeRecord
-from uav_lerobot.evaluation.paired import (
+from lab.paired import (
     compare_paired,
     load_run,
     markdown_comparison,
@@ -20,6 +19,7 @@ from uav_lerobot.evaluation.paired import (
     pair_runs,
     summarize_side,
 )
+from uav_lerobot.evaluation.metrics import EpisodeRecord
 from uav_lerobot.evaluation.report import read_episodes_csv, write_episodes_csv
 
 REPO = Path(__file__).resolve().parents[2]
@@ -163,7 +163,7 @@ def test_the_markdown_names_both_sides_and_every_scene() -> None:
 
 
 def _compare(*args: str) -> subprocess.CompletedProcess[str]:
-    script = REPO / "scripts/compare_evals.py"
+    script = REPO / "lab/compare_evals.py"
     return subprocess.run(
         [sys.executable, str(script), *args], capture_output=True, text=True, check=False
     )

@@ -1,6 +1,6 @@
 """Probe: memoryless scripted pilots whose actions depend on what a policy sees (docs/dagger.md).
 
-Usage: ``python scripts/probe_memoryless_pilots.py --pilot=window [--workers 2]``. Flies 12
+Usage: ``python lab/probe_memoryless_pilots.py --pilot=window [--workers 2]``. Flies 12
 episodes (2 random spawns on each training floor, starts 0 and 31 of each test floor; more with
 ``--train-spawns`` and ``--starts``) and prints coverage, collision, time and the share of steps
 with forward = 0 for each, then the means. The pilots keep no state between steps, so a policy

@@ -18,7 +18,7 @@ outputs exist, so an interrupted run continues where it stopped):
   shield, and the BC start and BC+SAC again through it with ``--shield-turn-steps``, then
   also ``--shield-held-turn``, then also ``--shield-turn-room`` (the README's best result),
   and both through the thresholds BC+SAC scores best with on validation floors
-  (``scripts/sweep_shield.py`` in two rounds, into ``OUTPUT/shielded/shield_sweep``);
+  (``lab/sweep_shield.py`` in two rounds, into ``OUTPUT/shielded/shield_sweep``);
 - ``report``: markdown tables next to the thesis's figures and bar charts, in ``OUTPUT/report``.
 
 Every step is the real CLI a user would type (printed before it runs). ``stage_times.json``
@@ -42,22 +42,22 @@ from pathlib import Path
 
 import yaml
 
-from uav_lerobot.data.features import DEPTH_KEY, SEMANTIC_KEY
-from uav_lerobot.data.provenance import read_sidecar
-from uav_lerobot.evaluation.journal import resume_flags
-from uav_lerobot.evaluation.shield_sweep import (
+from lab.shield_sweep import (
     VALIDATION_SCENES,
     ShieldSetting,
     exact_text,
     read_best,
     shield_grid,
 )
+from uav_lerobot.data.features import DEPTH_KEY, SEMANTIC_KEY
+from uav_lerobot.data.provenance import read_sidecar
+from uav_lerobot.evaluation.journal import resume_flags
 
 BIN = Path(sys.executable).parent
 #: The checkout whose ``datasets/`` holds the presets' recipe files (found from any working
 #: directory).
-REPO = Path(__file__).resolve().parents[2]
-SWEEP_SCRIPT = REPO / "scripts/sweep_shield.py"
+REPO = Path(__file__).resolve().parents[1]
+SWEEP_SCRIPT = REPO / "lab/sweep_shield.py"
 STAGES = ("data", "ablation", "trajectories", "rl", "shielded", "report")
 ROUND_SEP = ","
 
@@ -121,7 +121,7 @@ class ShieldedRecipe:
     held_turn: float = 0.15  # the third set: slow kept turns count as held (--shield-held-turn)
     turn_room: float = 0.0  # the fourth set: moves keep room to turn in place (--shield-turn-room)
     # The thresholds chosen for the final BC+SAC policy on validation floors
-    # (scripts/sweep_shield.py, time limit ``Preset.time_limit_s``): held turn x room to turn
+    # (lab/sweep_shield.py, time limit ``Preset.time_limit_s``): held turn x room to turn
     # at ``turn_steps``, then the winner's held turn and room at each of ``sweep_turn_steps``.
     validation_scenes: str = ",".join(VALIDATION_SCENES)
     validation_starts: int = 5
@@ -508,7 +508,7 @@ class Reproduction:
                 f"--policy.path={bc_sac}",
             ],
         )
-        from uav_lerobot.experiments.report import write_learning_curves
+        from lab.report import write_learning_curves
 
         write_learning_curves(
             {"SAC": rl / "sac/run/curves.csv", "BC+SAC": rl / "bc_sac/run/curves.csv"},
@@ -598,7 +598,7 @@ class Reproduction:
             out / "sac", ["--from_scratch=true", "--observations=O4", *shielded_env]
         )
         self.evaluate(out / "eval_sac", [f"--policy.path={sac}", *shield])
-        from uav_lerobot.experiments.report import write_learning_curves
+        from lab.report import write_learning_curves
 
         write_learning_curves(
             {
@@ -610,7 +610,7 @@ class Reproduction:
 
     def choose_shield(self, policy: Path, out: Path) -> ShieldSetting:
         """The shield's thresholds for ``policy``, chosen on the validation floors by
-        ``scripts/sweep_shield.py`` in two rounds: held turn x room to turn at the recipe's
+        ``lab/sweep_shield.py`` in two rounds: held turn x room to turn at the recipe's
         turn steps into ``out/held_room``, then the winner's held turn and room at each of
         ``sweep_turn_steps`` into ``out/turn_steps`` (the first round's winner is copied there,
         not flown again)."""
@@ -643,7 +643,7 @@ class Reproduction:
         return read_best(second)
 
     def sweep(self, out: Path, flags: Sequence[str]) -> None:
-        """``scripts/sweep_shield.py`` with ``flags`` into ``out`` (resumable)."""
+        """``lab/sweep_shield.py`` with ``flags`` into ``out`` (resumable)."""
         cached(
             out / ".swept",
             lambda: run(
@@ -681,7 +681,7 @@ class Reproduction:
     # ------------------------------------------------------------------ report
     def report(self) -> None:
         """Tables and charts of every finished stage, next to the thesis's figures."""
-        from uav_lerobot.experiments.report import write_report
+        from lab.report import write_report
 
         p = self.preset
         write_report(

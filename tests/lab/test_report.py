@@ -7,7 +7,7 @@ import json
 from collections.abc import Mapping
 from pathlib import Path
 
-from uav_lerobot.experiments.report import THESIS, write_report
+from lab.report import THESIS, write_report
 
 
 def _write_eval(path: Path, coverage: Mapping[str, float]) -> None:

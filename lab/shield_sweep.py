@@ -1,4 +1,4 @@
-"""Choose the footprint shield's thresholds on validation floors (``scripts/sweep_shield.py``).
+"""Choose the footprint shield's thresholds on validation floors (``lab/sweep_shield.py``).
 
 The shield's options (``--shield-margin``, ``--shield-turn-steps``, ``--shield-held-turn``,
 ``--shield-turn-room``) change what a policy achieves through it, so picking them on the floors
@@ -25,10 +25,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from uav_lerobot.cli_args import comma_list
-from uav_lerobot.evaluation.journal import resume_flags
-from uav_lerobot.evaluation.metrics import EpisodeRecord, format_time
-from uav_lerobot.evaluation.paired import (
+from lab.paired import (
     PairedComparison,
     RunSummary,
     compare_paired,
@@ -36,6 +33,9 @@ from uav_lerobot.evaluation.paired import (
     pair_runs,
     summarize_side,
 )
+from uav_lerobot.cli_args import comma_list
+from uav_lerobot.evaluation.journal import resume_flags
+from uav_lerobot.evaluation.metrics import EpisodeRecord, format_time
 from uav_lerobot.scenes.catalog import TEST_SCENES
 
 #: 24 procedural floors used by no training run, test set or other choice in this project

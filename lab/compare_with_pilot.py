@@ -2,7 +2,7 @@
 
 Usage::
 
-    python scripts/compare_with_pilot.py --policy-path=.../pretrained_model \
+    python lab/compare_with_pilot.py --policy-path=.../pretrained_model \
         --starts=test_A:33,test_C:39,test_B:52 --steps=800 --block=100
 
 Flies each evaluation start with the checkpoint (the same seed ``uav-eval`` gives it; through

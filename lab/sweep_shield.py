@@ -2,9 +2,9 @@
 
 Usage::
 
-    python scripts/sweep_shield.py --policy_path=<checkpoint>/pretrained_model \
+    python lab/sweep_shield.py --policy_path=<checkpoint>/pretrained_model \
         --held_turns=0,0.15,0.3 --turn_rooms=off,0,0.05 --output_dir=outputs/shield_sweep
-    python scripts/sweep_shield.py --policy=random --scenes=tiny --starts=1 --time_limit_s=30
+    python lab/sweep_shield.py --policy=random --scenes=tiny --starts=1 --time_limit_s=30
 
 Runs ``uav-eval`` once per combination of ``--margins`` x ``--turn_steps`` x ``--held_turns`` x
 ``--turn_rooms`` (``off``: no room rule) on ``--scenes`` (default ``gen:301``..``gen:324``, floors
@@ -12,7 +12,7 @@ no training run or other choice has used) into ``OUTPUT/<setting>/``, reusing fi
 then writes ``sweep.md`` / ``sweep.csv`` (best first, each setting compared start for start with
 the best) and ``best.json`` (the chosen setting's ``uav-eval`` flags). The rule: highest success,
 then lowest collision rate, then highest AUC. Test floors are refused unless
-``--allow_test_scenes=true``. See ``uav_lerobot/evaluation/shield_sweep.py``.
+``--allow_test_scenes=true``. See ``lab/shield_sweep.py``.
 """
 
 from __future__ import annotations
@@ -22,8 +22,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from uav_lerobot.cli_args import comma_list
-from uav_lerobot.evaluation.shield_sweep import (
+from lab.shield_sweep import (
     BEST_JSON,
     SWEEP_MD,
     VALIDATION_SCENES,
@@ -34,11 +33,12 @@ from uav_lerobot.evaluation.shield_sweep import (
     shield_grid,
     write_outputs,
 )
+from uav_lerobot.cli_args import comma_list
 
 
 @dataclass
 class SweepConfig:
-    """scripts/sweep_shield.py: a grid of shield thresholds, each evaluated with uav-eval;
+    """lab/sweep_shield.py: a grid of shield thresholds, each evaluated with uav-eval;
     the best has the highest success, then the lowest collision rate, then the highest AUC."""
 
     # LeRobot checkpoint folder (`pretrained_model/` of type uav_bc or uav_sac).

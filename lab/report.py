@@ -14,9 +14,9 @@ from typing import Any
 
 import cv2
 
+from lab.shield_sweep import SELECTION_RULE, SWEEP_MD, read_best
 from uav_lerobot.evaluation.metrics import spearman_rho
 from uav_lerobot.evaluation.plots import coverage_bar_chart
-from uav_lerobot.evaluation.shield_sweep import SELECTION_RULE, SWEEP_MD, read_best
 from uav_lerobot.rl.curves import curves_figure, read_rows
 
 THESIS = json.loads((Path(__file__).with_name("thesis_results.json")).read_text())
