@@ -1,17 +1,24 @@
-"""Benchmark SAC fine-tuning on this machine: env steps/s while collecting, gradient updates/s,
-and Stable-Baselines3's SAC updates/s with the same networks and batch, as a ratio.
+"""Benchmark the SAC learner of ``uav-finetune`` against the thesis-layout baseline, in one run.
 
-    .venv/bin/python scripts/bench_sac.py                 # O4, batch 256, 30 timed updates each
-    .venv/bin/python scripts/bench_sac.py --updates 60 --num-envs 8
+    .venv/bin/python scripts/bench_sac.py                       # O4, batch 256, CPU
+    .venv/bin/python scripts/bench_sac.py --json=bench_sac.json --device=cuda
 
-Both sides train the thesis's networks (the ``uav_bc`` actor: ConvNeXt map encoder to 128
-features + depth line + one-hot semantic line, MLP 256-128, tanh-Gaussian head; twin critics
-MLP 256-128 over their own encoder of the same design) at batch 256 on 2 torch threads, on
-transitions from the real env; SB3's features extractor one-hots the class ids inside the
-network as ``uav-finetune``'s preprocessor does. SB3 runs with its defaults otherwise
-(``share_features_extractor=False``: actor and critics have their own encoders, like ours).
-Then it projects the wall time of 1M env steps at ``uav-finetune``'s default update-to-data
-ratio, and the largest ratio that fits 3 hours.
+Both sides update on the same transitions from the real env (train_1), batch 256, with
+``uav-finetune``'s own sampling, encoding and :class:`~uav_lerobot.rl.sac.SACUpdater`:
+
+- ``baseline``: the thesis's layout, ``--policy.encoder=convnext_gap --policy.flat_features=0
+  --policy.shared_encoder=false`` (a ConvNeXt with global average pooling in the actor, the
+  critics and the target critics: four encoder passes per update, two with backward; the 1-D
+  inputs concatenated as they are);
+- ``ours``: ``uav-finetune``'s default policy (``--policy.encoder=cnn``, the 1-D inputs
+  projected to 64 values, the critics reading the actor's encoder: two passes, one with
+  backward).
+
+The two alternate in rounds and each rate is the median over rounds, so a change of load on the
+machine meets both. Then it measures collection (8 envs, this process + 1 worker, the policy
+sampling actions) and projects the wall time of 1M env steps at ``uav-finetune``'s default
+update-to-data ratio: ``1M / collection rate + 1M x ratio / update rate``. ``--json=FILE``
+writes the figures for machines to read.
 """
 
 from __future__ import annotations
@@ -21,31 +28,47 @@ import os
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # as uav-finetune runs
 
 import argparse
+import json
 import platform
+import statistics
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import torch
 
-from uav_lerobot.envs.explore_env import ExploreEnv
 from uav_lerobot.envs.vector import BatchedVectorEnv
 from uav_lerobot.rl.buffer import ReplayBuffer
-from uav_lerobot.rl.config import FinetuneConfig
+from uav_lerobot.rl.config import FinetuneConfig, resolve_device
 from uav_lerobot.rl.finetune import _canonical
-from uav_lerobot.rl.policy import act, new_policy
+from uav_lerobot.rl.policy import PolicyBundle, act, new_policy
 from uav_lerobot.rl.sac import SACHyperparameters, SACUpdater
 
 SCENE = "train_1"
+#: The thesis's layout, today's before the shared CNN encoder became the default.
+BASELINE = {"encoder": "convnext_gap", "flat_features": 0, "shared_encoder": False}
 
 
-def collect(venv: BatchedVectorEnv, bundle, buffer: ReplayBuffer, steps: int) -> float:
-    """Fill ``buffer`` with ``steps`` env steps of the policy's samples; env steps/s."""
+def collect(
+    venv: BatchedVectorEnv,
+    bundle: PolicyBundle | None,
+    buffer: ReplayBuffer,
+    steps: int,
+    device: str,
+) -> float:
+    """Fill ``buffer`` with ``steps`` env steps (the policy's samples, or uniform random
+    actions without a policy); env steps/s."""
     obs, _ = venv.reset(seed=0)
     buffer.start(obs)
     n = venv.num_envs
+    rng = np.random.default_rng(0)
     start = time.perf_counter()
     for _ in range(steps // n):
-        actions = act(bundle, obs, stochastic=True)
+        if bundle is None:
+            actions = rng.uniform([0.0, -1.0], [1.0, 1.0], size=(n, 2)).astype(np.float32)
+        else:
+            actions = act(bundle, obs, stochastic=True, device=device)
         next_obs, rewards, terms, truncs, infos = venv.step(actions)
         done = terms | truncs
         finals = {int(e): infos["final_obs"][e] for e in np.flatnonzero(done)}
@@ -54,128 +77,129 @@ def collect(venv: BatchedVectorEnv, bundle, buffer: ReplayBuffer, steps: int) ->
     return (steps // n) * n / (time.perf_counter() - start)
 
 
-def ours_updates_per_s(bundle, buffer: ReplayBuffer, batch_size: int, updates: int) -> float:
-    """uav-finetune's update (sample, encode, SAC step) per second."""
-    updater = SACUpdater(bundle.policy, SACHyperparameters())
-    rng = np.random.default_rng(0)
-    cfg = FinetuneConfig(from_scratch=True, batch_size=batch_size)
+class TimedLearner:
+    """One side of the comparison: a policy, its updater and the seconds of each round."""
 
-    def one() -> None:
-        updater.update(_canonical(bundle, buffer.sample(cfg.batch_size, rng)))
+    def __init__(self, name: str, network: dict, device: str, seed: int) -> None:
+        torch.manual_seed(seed)
+        self.name = name
+        self.bundle = new_policy("O4", 0.2, critic_layer_norm=False, network=network, device=device)
+        self.updater = SACUpdater(self.bundle.policy, SACHyperparameters(3e-4, 3e-4, 3e-4))
+        self.rng = np.random.default_rng(seed)
+        self.device = device
+        self.rates: list[float] = []
 
-    for _ in range(3):
-        one()
-    start = time.perf_counter()
-    for _ in range(updates):
-        one()
-    return updates / (time.perf_counter() - start)
+    def update(self, buffer: ReplayBuffer, batch_size: int) -> None:
+        """One update as ``uav-finetune`` runs it: sample, encode, SAC step."""
+        batch = buffer.sample(batch_size, self.rng, self.device)
+        self.updater.update(_canonical(self.bundle, batch))
 
+    def round(self, buffer: ReplayBuffer, batch_size: int, updates: int) -> None:
+        """Time ``updates`` updates (synchronised with the device) and keep the rate."""
+        _synchronise(self.device)
+        start = time.perf_counter()
+        for _ in range(updates):
+            self.update(buffer, batch_size)
+        _synchronise(self.device)
+        self.rates.append(updates / (time.perf_counter() - start))
 
-def sb3_updates_per_s(buffer: ReplayBuffer, batch_size: int, updates: int) -> float:
-    """SB3 SAC ``train()`` gradient steps per second with the same networks."""
-    import gymnasium as gym
-    from lerobot_policy_uav.networks import ConvNeXtEncoder, UAVNetworkSpec
-    from stable_baselines3 import SAC
-    from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
-
-    spec = UAVNetworkSpec()
-
-    class UAVFeatures(BaseFeaturesExtractor):
-        """The uav_bc encoder for SB3: one-hot map -> ConvNeXt -> 128, + depth/4 + one-hot line."""
-
-        def __init__(self, observation_space: gym.spaces.Dict) -> None:
-            super().__init__(observation_space, features_dim=spec.feature_dim + 64 + 6 * 64)
-            self.map = ConvNeXtEncoder(
-                4, spec.feature_dim, spec.encoder_dims, spec.encoder_depths, spec.stem_stride
-            )
-
-        def forward(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
-            occupancy = torch.nn.functional.one_hot(obs["occupancy"].long(), 4)
-            line = torch.nn.functional.one_hot(obs["semantic_line"].long(), 6)
-            return torch.cat(
-                [
-                    self.map(occupancy.permute(0, 3, 1, 2).float()),
-                    obs["depth_line"] / 4.0,
-                    line.permute(0, 2, 1).flatten(1).float(),
-                ],
-                dim=1,
-            )
-
-    env = ExploreEnv(scene=SCENE, observations="O4")
-    model = SAC(
-        "MultiInputPolicy",
-        env,
-        batch_size=batch_size,
-        buffer_size=buffer.rows + 10,
-        learning_starts=0,
-        policy_kwargs={"features_extractor_class": UAVFeatures, "net_arch": [256, 128]},
-        device="cpu",
-        seed=0,
-    )
-    rows = np.flatnonzero(buffer.is_start[: buffer.rows])
-    for row in rows:  # the same transitions as ours, through SB3's own buffer
-        nxt = buffer.next_row[row]
-        model.replay_buffer.add(
-            {k: v[row][None] for k, v in buffer.obs.items()},
-            {k: v[nxt][None] for k, v in buffer.obs.items()},
-            buffer.action[row][None],
-            buffer.reward[row][None],
-            np.array([buffer.terminated[row]]),
-            [{}],
-        )
-    model._logger = _quiet_logger()
-    model.train(gradient_steps=3, batch_size=batch_size)
-    start = time.perf_counter()
-    model.train(gradient_steps=updates, batch_size=batch_size)
-    return updates / (time.perf_counter() - start)
+    @property
+    def rate(self) -> float:
+        """Median updates/s over the rounds."""
+        return statistics.median(self.rates)
 
 
-def _quiet_logger():
-    from stable_baselines3.common.logger import Logger
+def _synchronise(device: str) -> None:
+    if device.startswith("cuda"):
+        torch.cuda.synchronize()
 
-    return Logger(folder=None, output_formats=[])
+
+def _fail(message: str) -> None:
+    """Exit with status 2 and a one-line error."""
+    print(f"bench_sac.py: error: {message}", file=sys.stderr)
+    raise SystemExit(2)
 
 
-def main() -> None:
-    """Run the benchmark and print the figures."""
+def device_name(device: str) -> str:
+    """``cpu (x86_64, 2 cores)`` or the GPU's name."""
+    if device.startswith("cuda"):
+        return f"{device} ({torch.cuda.get_device_name(torch.device(device))})"
+    return f"cpu ({platform.machine()}, {os.cpu_count()} cores, {platform.processor() or '?'})"
+
+
+def main(argv: list[str] | None = None) -> dict:
+    """Run the benchmark, print the figures and return them (the ``--json`` dict)."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--updates", type=int, default=30, help="timed updates per implementation")
+    p.add_argument("--rounds", type=int, default=5, help="alternating rounds per side")
+    p.add_argument("--updates", type=int, default=8, help="timed updates per round and side")
     p.add_argument("--batch-size", type=int, default=256)
     p.add_argument("--num-envs", type=int, default=8)
     p.add_argument("--collect-steps", type=int, default=4000)
     p.add_argument("--threads", type=int, default=2)
-    args = p.parse_args()
+    p.add_argument("--device", default="cpu", help="torch device of the networks: cpu, cuda")
+    p.add_argument("--json", dest="json_path", default=None, help="write the figures here")
+    args = p.parse_args(argv)
+    for name in ("rounds", "updates", "batch_size", "num_envs", "collect_steps", "threads"):
+        if getattr(args, name) <= 0:
+            _fail(f"--{name.replace('_', '-')} must be > 0, got {getattr(args, name)}")
+    try:
+        device = resolve_device(args.device)
+    except ValueError as e:
+        _fail(str(e).replace("--policy.device", "--device"))
     torch.set_num_threads(args.threads)
-    torch.manual_seed(0)
     print(
-        f"machine: {platform.machine()}, {os.cpu_count()} cores, python "
-        f"{platform.python_version()}, torch {torch.__version__}, {args.threads} torch threads"
+        f"machine: {device_name(device)}, python {platform.python_version()}, torch "
+        f"{torch.__version__}, {args.threads} torch threads"
     )
 
-    bundle = new_policy("O4", 0.01, critic_layer_norm=False, network={})
     venv = BatchedVectorEnv(args.num_envs, {"scene": SCENE, "observations": "O4"}, 1, 0.0005)
     buffer = ReplayBuffer(args.collect_steps * 2, venv.single_observation_space, 2, args.num_envs)
-    env_rate = collect(venv, bundle, buffer, args.collect_steps)
-    venv.close()
+    ours = TimedLearner("ours", {}, device, seed=0)
+    try:
+        env_rate = collect(venv, ours.bundle, buffer, args.collect_steps, device)
+    finally:
+        venv.close()
     print(
         f"collection ({args.num_envs} envs, this process + 1 worker, policy sampling): "
         f"{env_rate:.0f} env steps/s"
     )
 
-    ours = ours_updates_per_s(bundle, buffer, args.batch_size, args.updates)
-    sb3 = sb3_updates_per_s(buffer, args.batch_size, args.updates)
+    baseline = TimedLearner("baseline", BASELINE, device, seed=0)
+    for side in (ours, baseline):  # warm-up: allocator, kernels
+        for _ in range(3):
+            side.update(buffer, args.batch_size)
+    for _ in range(args.rounds):
+        for side in (baseline, ours):
+            side.round(buffer, args.batch_size, args.updates)
+    speedup = ours.rate / baseline.rate
     print(
-        f"updates at batch {args.batch_size}: uav-finetune {ours:.2f}/s, "
-        f"SB3 SAC {sb3:.2f}/s = {ours / sb3:.2f}x SB3 (target >= 1.5x)"
+        f"updates at batch {args.batch_size} (median of {args.rounds} rounds of "
+        f"{args.updates}): ours {ours.rate:.2f}/s ({1e3 / ours.rate:.1f} ms), baseline "
+        f"(convnext_gap, own critic encoders) {baseline.rate:.2f}/s "
+        f"({1e3 / baseline.rate:.1f} ms) = {speedup:.2f}x (target >= 10x)"
     )
 
     utd = FinetuneConfig(from_scratch=True).updates_per_step
-    hours = (1e6 / env_rate + 1e6 * utd / ours) / 3600
-    fit = max((3 * 3600 - 1e6 / env_rate) * ours / 1e6, 0.0)
+    hours = (1e6 / env_rate + 1e6 * utd / ours.rate) / 3600
+    fit = max((3 * 3600 - 1e6 / env_rate) * ours.rate / 1e6, 0.0)
     print(
         f"1M env steps at updates_per_step={utd:g} ({int(1e6 * utd)} updates): "
-        f"{hours:.1f} h projected (target <= 3 h); the largest ratio that fits 3 h: {fit:.3f}"
+        f"{hours:.2f} h projected (target <= 3 h); the largest ratio that fits 3 h: {fit:.3f}"
     )
+    figures = {
+        "updates_per_s": ours.rate,
+        "baseline_updates_per_s": baseline.rate,
+        "speedup": speedup,
+        "batch_size": args.batch_size,
+        "updates_per_env_step": utd,
+        "hours_per_1M_env_steps": hours,
+        "env_steps_per_s": env_rate,
+        "device": device_name(device),
+    }
+    if args.json_path:
+        Path(args.json_path).write_text(json.dumps(figures, indent=2) + "\n")
+        print(f"wrote {args.json_path}")
+    return figures
 
 
 if __name__ == "__main__":

@@ -8,7 +8,7 @@ import pytest
 import torch
 from lerobot.configs import FeatureType, PipelineFeatureType, PolicyFeature
 from lerobot.envs.utils import preprocess_observation
-from lerobot_policy_uav.networks import UAVEncoder, UAVNetworkSpec
+from lerobot_policy_uav.networks import ENCODERS, UAVEncoder, UAVNetworkSpec
 from lerobot_policy_uav.observations import encode_observation, input_feature_keys
 from lerobot_policy_uav.processor_uav_bc import (
     UAVObservationProcessorStep,
@@ -31,14 +31,20 @@ EXPECTED = {
 SETS = tuple(EXPECTED)
 
 
+@pytest.mark.parametrize("encoder_name", ENCODERS)
+@pytest.mark.parametrize("flat_features", [0, 64])
 @pytest.mark.parametrize("observations", SETS)
-def test_each_set_wires_exactly_its_inputs(observations: str, make_config) -> None:
+def test_each_set_wires_exactly_its_inputs(
+    observations: str, flat_features: int, encoder_name: str, make_config
+) -> None:
     keys, channels, width = EXPECTED[observations]
     config = make_config(observations)
     config.validate_features()
     assert set(config.input_features) == keys
     assert set(input_feature_keys(observations)) == keys
-    encoder = UAVEncoder(UAVNetworkSpec(observations))
+    encoder = UAVEncoder(UAVNetworkSpec(observations, encoder_name, flat_features=flat_features))
+    if flat_features:  # the 1-D inputs leave the projection flat_features wide
+        width = 128 * len(channels) + flat_features
     assert encoder.input_channels == channels
     assert encoder.output_dim == width
     stems = {s.dataset_key: encoder.images[s.env_key].stem for s in encoder.inputs if s.is_image}

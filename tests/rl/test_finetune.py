@@ -12,12 +12,13 @@ import pytest
 import torch
 
 from uav_lerobot.rl import cli
+from uav_lerobot.rl import evaluate as evaluate_module
 from uav_lerobot.rl.buffer import ReplayBuffer
 from uav_lerobot.rl.config import EvalSection, FinetuneConfig
 from uav_lerobot.rl.curves import append_row
 from uav_lerobot.rl.evaluate import evaluate
 from uav_lerobot.rl.layout import last_checkpoint
-from uav_lerobot.rl.policy import load_start_policy, new_policy
+from uav_lerobot.rl.policy import act, load_start_policy, new_policy
 
 OPEN_ROOM = str(Path(__file__).with_name("open_room.yaml"))
 SMALL_NET = [
@@ -306,8 +307,20 @@ def test_the_periodic_evaluation_weights_the_shield_term_as_the_training_envs_do
 
 
 def test_the_periodic_evaluation_averages_every_episode_of_several_scenes(
-    untrained_policy,
+    untrained_policy, monkeypatch
 ) -> None:
+    # One observation at a time: float results of a batched forward pass may differ in the
+    # last bits with the batch's size, and a flight amplifies that; this test is about the
+    # averaging, so each episode must fly the same whatever else is in the batch.
+    def act_one_by_one(bundle, obs, stochastic, device="cpu"):
+        rows = len(next(iter(obs.values())))
+        one = [
+            act(bundle, {k: v[i : i + 1] for k, v in obs.items()}, stochastic, device)
+            for i in range(rows)
+        ]
+        return np.concatenate(one)
+
+    monkeypatch.setattr(evaluate_module, "act", act_one_by_one)
     bundle = untrained_policy
     alone = {
         scene: evaluate(bundle, scene, starts=2, time_limit_s=10.0) for scene in (OPEN_ROOM, "tiny")

@@ -3,6 +3,7 @@ through LeRobot's own API and fly in uav-eval."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +12,7 @@ import torch
 from lerobot.configs import FeatureType, PreTrainedConfig
 from lerobot.policies.factory import get_policy_class, make_pre_post_processors
 from lerobot_policy_uav.configuration_uav_bc import UAVBCConfig
+from lerobot_policy_uav.loading import CheckpointMismatchError
 from lerobot_policy_uav.modeling_uav_bc import UAVBCPolicy
 from lerobot_policy_uav.modeling_uav_sac import UAVSACPolicy
 from lerobot_policy_uav.observations import dataset_input_features
@@ -38,7 +40,13 @@ def _env_observations(observations: str, n: int = 6) -> dict[str, np.ndarray]:
     return {k: np.stack([f[k] for f in frames]) for k in obs}
 
 
-def _bc_checkpoint(observations: str, path: Path, head: str = "gaussian") -> Path:
+#: The thesis's network layout (the defaults before the CNN encoder).
+THESIS_NETWORK = {"encoder": "convnext_gap", "flat_features": 0}
+
+
+def _bc_checkpoint(
+    observations: str, path: Path, head: str = "gaussian", **network: object
+) -> Path:
     features = dataset_input_features()
     config = UAVBCConfig(
         observations=observations,
@@ -46,6 +54,7 @@ def _bc_checkpoint(observations: str, path: Path, head: str = "gaussian") -> Pat
         input_features={k: v for k, v in features.items() if v.type is not FeatureType.ACTION},
         output_features={k: v for k, v in features.items() if v.type is FeatureType.ACTION},
         head=head,
+        **network,
     )
     torch.manual_seed(11)
     policy = UAVBCPolicy(config)
@@ -62,11 +71,12 @@ def _bc_checkpoint(observations: str, path: Path, head: str = "gaussian") -> Pat
     return path
 
 
+@pytest.mark.parametrize("network", [{}, THESIS_NETWORK], ids=["cnn", "convnext_gap"])
 @pytest.mark.parametrize("observations", ["O4", "O6"])
 def test_bc_checkpoint_gives_a_sac_actor_with_bit_identical_actions(
-    observations: str, tmp_path: Path
+    observations: str, network: dict, tmp_path: Path
 ) -> None:
-    path = _bc_checkpoint(observations, tmp_path / "bc")
+    path = _bc_checkpoint(observations, tmp_path / "bc", **network)
     config = PreTrainedConfig.from_pretrained(path)
     bc = UAVBCPolicy.from_pretrained(path, config=config).eval()
     pre, post = make_pre_post_processors(config, pretrained_path=str(path))
@@ -110,3 +120,49 @@ def test_uav_sac_checkpoint_loads_through_lerobot_and_flies_in_uav_eval(tmp_path
     first, _ = env.reset(seed=3)
     action = pilot.act(env, first)
     np.testing.assert_array_equal(action, act(bundle, obs, stochastic=False)[0])
+
+
+def _strip_config_fields(checkpoint: Path, names: tuple[str, ...]) -> None:
+    """Rewrite ``config.json`` as a checkpoint saved before the fields ``names`` existed."""
+    config_file = checkpoint / "config.json"
+    saved = json.loads(config_file.read_text())
+    config_file.write_text(json.dumps({k: v for k, v in saved.items() if k not in names}))
+
+
+def test_a_checkpoint_from_before_the_encoder_fields_loads_as_the_convnext_it_holds(
+    tmp_path: Path,
+) -> None:
+    path = _bc_checkpoint("O4", tmp_path / "bc", **THESIS_NETWORK)
+    obs = _env_observations("O4")
+    expected = act(load_start_policy(path, 0.01, False), obs, stochastic=False)
+    _strip_config_fields(path, ("encoder", "flat_features"))
+    config = PreTrainedConfig.from_pretrained(path)
+    assert config.encoder == "cnn"  # what LeRobot's parser alone would make of it
+    bc = UAVBCPolicy.from_pretrained(path, config=config)
+    assert (bc.config.encoder, bc.config.flat_features) == ("convnext_gap", 0)
+    bundle = load_start_policy(path, 0.01, False)
+    np.testing.assert_array_equal(act(bundle, obs, stochastic=False), expected)
+
+    # A uav_sac checkpoint from then: its critics had their own encoder.
+    sac = tmp_path / "sac"
+    with_own = new_policy("O4", 0.2, False, {**THESIS_NETWORK, "shared_encoder": False})
+    for part in (with_own.policy, with_own.preprocessor, with_own.postprocessor):
+        part.save_pretrained(sac)
+    _strip_config_fields(sac, ("encoder", "flat_features", "shared_encoder"))
+    reloaded = UAVSACPolicy.from_pretrained(sac)
+    assert reloaded.critic.encoder is not None and not reloaded.config.shared_encoder
+    for key, value in with_own.policy.state_dict().items():
+        assert torch.equal(reloaded.state_dict()[key], value), key
+
+
+def test_weights_that_do_not_fit_the_config_are_refused_in_one_line(tmp_path: Path) -> None:
+    path = _bc_checkpoint("O4", tmp_path / "bc", **THESIS_NETWORK)
+    config_file = path / "config.json"
+    saved = json.loads(config_file.read_text())
+    config_file.write_text(json.dumps({**saved, "encoder": "cnn"}))
+    with pytest.raises(CheckpointMismatchError) as refused:
+        UAVBCPolicy.from_pretrained(path)
+    message = str(refused.value)
+    assert "\n" not in message and "encoder 'cnn'" in message and "missing" in message
+    with pytest.raises(CheckpointMismatchError, match="encoder 'cnn'"):
+        load_start_policy(path, 0.01, False)

@@ -16,9 +16,16 @@ from uav_lerobot.rl.sac import (
     bc_loss,
     critic_loss,
     sac_losses,
+    soft_next_value,
 )
 
 SMALL = {"feature_dim": 8, "hidden_dims": (32, 32), "encoder_dims": (8,), "encoder_depths": (1,)}
+#: uav_sac's two layouts: the default (CNN, projected 1-D inputs, critics on the actor's
+#: encoder) and the thesis's (ConvNeXt, raw 1-D inputs, an encoder per network).
+LAYOUTS = {
+    "shared": {},
+    "thesis": {"encoder": "convnext_gap", "flat_features": 0, "shared_encoder": False},
+}
 
 
 def _env_obs(batch: int, seed: int) -> dict[str, np.ndarray]:
@@ -30,10 +37,25 @@ def _env_obs(batch: int, seed: int) -> dict[str, np.ndarray]:
     }
 
 
+@pytest.fixture(params=list(LAYOUTS))
+def bundle(request):
+    torch.manual_seed(0)
+    network = {**SMALL, **LAYOUTS[request.param]}
+    return new_policy("O4", temperature=0.2, critic_layer_norm=False, network=network)
+
+
 @pytest.fixture
-def bundle():
+def shared_bundle():
     torch.manual_seed(0)
     return new_policy("O4", temperature=0.2, critic_layer_norm=False, network=SMALL)
+
+
+def _snapshot(module: torch.nn.Module) -> dict[str, torch.Tensor]:
+    return {k: v.clone() for k, v in module.state_dict().items()}
+
+
+def _changed(module: torch.nn.Module, before: dict[str, torch.Tensor]) -> set[str]:
+    return {k for k, v in module.state_dict().items() if not torch.equal(v, before[k])}
 
 
 def _batch(bundle, batch: int = 16, seed: int = 0) -> dict:
@@ -185,3 +207,52 @@ def test_bc_weight_pulls_the_actor_to_the_demo_actions(bundle) -> None:
             return bc_loss(mu, batch["action"], 16).item()
 
     assert error_after(10.0) < 0.5 * error_after(0.0)
+
+
+def test_the_shared_layout_trains_the_actors_encoder_with_the_critic_loss_alone(
+    shared_bundle,
+) -> None:
+    policy = shared_bundle.policy
+    assert policy.config.shared_encoder and policy.critic.encoder is None
+    assert policy.critic_target.encoder is None
+    groups = policy.get_optim_params()
+    encoder = {id(p) for p in policy.actor.encoder.parameters()}
+    assert encoder <= {id(p) for p in groups["critic"]}
+    assert not encoder & {id(p) for p in groups["actor"]}
+    # The actor's loss alone (critic lr 0) moves the actor's head but neither the encoder nor
+    # the Q heads: it reads the encoder's features detached and Q frozen.
+    updater = SACUpdater(policy, SACHyperparameters(actor_lr=1e-2, critic_lr=0.0))
+    encoder_before, critic_before = _snapshot(policy.actor.encoder), _snapshot(policy.critic)
+    actor_before = _snapshot(policy.actor)
+    updater.update(_batch(shared_bundle))
+    assert not _changed(policy.actor.encoder, encoder_before)
+    assert not _changed(policy.critic, critic_before)
+    assert _changed(policy.actor, actor_before)
+    # The critic's loss moves the shared encoder.
+    updater = SACUpdater(policy, SACHyperparameters(actor_lr=0.0, critic_lr=1e-2))
+    updater.update(_batch(shared_bundle))
+    assert _changed(policy.actor.encoder, encoder_before)
+
+
+def test_the_shared_layout_bootstraps_from_the_online_encoder_and_the_target_heads(
+    shared_bundle,
+) -> None:
+    policy = shared_bundle.policy
+    batch = _batch(shared_bundle)
+    torch.manual_seed(3)
+    value = soft_next_value(policy, batch["next_observation"])
+    with torch.no_grad():
+        features = policy.actor.encoder(batch["next_observation"])
+        torch.manual_seed(3)
+        action, log_prob, _ = policy.actor.sample_and_mean_from_features(features)
+        q = policy.critic_target.q_values(features, action).min(dim=0).values
+    torch.testing.assert_close(value, q - policy.temperature * log_prob)
+
+
+def test_the_critic_warmup_keeps_a_shared_encoder_frozen(shared_bundle) -> None:
+    policy = shared_bundle.policy
+    updater = SACUpdater(policy, SACHyperparameters(critic_lr=1e-2))
+    encoder, heads = _snapshot(policy.actor.encoder), _snapshot(policy.critic)
+    updater.update(_batch(shared_bundle), update_actor=False)
+    assert not _changed(policy.actor.encoder, encoder)
+    assert _changed(policy.critic, heads)

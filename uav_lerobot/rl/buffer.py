@@ -23,6 +23,13 @@ from gymnasium import spaces
 OBS_PREFIX = "observation."
 
 
+def _device_mover(device: str | torch.device) -> Any:
+    """A function moving a host tensor to ``device`` (through pinned memory for CUDA)."""
+    if torch.device(device).type != "cuda":
+        return lambda t: t.to(device)
+    return lambda t: t.pin_memory().to(device, non_blocking=True)
+
+
 class ReplayBuffer:
     """Transitions ``(o, a, r, o', terminated)`` from ``num_envs`` parallel envs.
 
@@ -158,22 +165,25 @@ class ReplayBuffer:
 
     def batch(self, rows: np.ndarray, device: str | torch.device = "cpu") -> dict[str, Any]:
         """The transitions at ``rows`` as env-encoded tensors: ``observation`` and
-        ``next_observation`` dicts (``observation.<key>`` float32, what the ``uav_*``
-        preprocessors take), ``action`` (B, A), ``reward`` (B,), ``terminated`` (B,) float32."""
+        ``next_observation`` dicts (``observation.<key>`` in the stored dtype, e.g. class maps
+        as uint8 ids, which the ``uav_*`` preprocessors take as they are), ``action`` (B, A),
+        ``reward`` (B,), ``terminated`` (B,) float32. For a CUDA device the host copies are
+        pinned and moved without blocking."""
         nxt = self.next_row[rows]
+        to_device = _device_mover(device)
 
         def obs_at(index: np.ndarray) -> dict[str, torch.Tensor]:
             return {
-                OBS_PREFIX + key: torch.from_numpy(store[index].astype(np.float32)).to(device)
+                OBS_PREFIX + key: to_device(torch.from_numpy(store[index]))
                 for key, store in self.obs.items()
             }
 
         return {
             "observation": obs_at(rows),
             "next_observation": obs_at(nxt),
-            "action": torch.from_numpy(self.action[rows]).to(device),
-            "reward": torch.from_numpy(self.reward[rows]).to(device),
-            "terminated": torch.from_numpy(self.terminated[rows].astype(np.float32)).to(device),
+            "action": to_device(torch.from_numpy(self.action[rows])),
+            "reward": to_device(torch.from_numpy(self.reward[rows])),
+            "terminated": to_device(torch.from_numpy(self.terminated[rows].astype(np.float32))),
         }
 
     def sample(

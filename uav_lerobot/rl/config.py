@@ -31,8 +31,38 @@ class PolicySection:
 
     # A uav_bc (or uav_sac) pretrained_model/ folder; required unless --from_scratch=true.
     path: str | None = None
-    # Torch device of the networks.
+    # Torch device of the networks and updates: cpu, cuda, cuda:N (the replay buffer stays in
+    # host memory; batches go to the device through pinned memory).
     device: str = "cpu"
+    # Image encoder of a new policy (from scratch): cnn (the default, ~10x cheaper updates) or
+    # convnext_gap (the thesis's ConvNeXt); a checkpoint brings its own.
+    encoder: str = "cnn"
+    # Critics reading the actor's encoder (DrQ-v2 layout: one encoder pass with backward per
+    # update) instead of their own; for a new policy or a new critic on a uav_bc checkpoint.
+    shared_encoder: bool = True
+
+
+def resolve_device(name: str) -> str:
+    """``name`` if torch can use it here (``cpu``, ``cuda``, ``cuda:N``, ``mps``), else a
+    ``ValueError`` that says what is there. Imports torch (call it after the CLI has set the
+    OpenMP environment)."""
+    kind, _, index = name.partition(":")
+    if kind == "cpu" and not index:
+        return name
+    import torch
+
+    if kind == "cuda":
+        count = torch.cuda.device_count() if torch.cuda.is_available() else 0
+        if count == 0:
+            raise ValueError(f"--policy.device={name}: no CUDA GPU is visible on this machine")
+        if index and (not index.isdigit() or int(index) >= count):
+            raise ValueError(f"--policy.device={name}: this machine has {count} CUDA GPU(s)")
+        return name
+    if kind == "mps" and not index:
+        if not torch.backends.mps.is_available():
+            raise ValueError(f"--policy.device={name}: MPS is not available on this machine")
+        return name
+    raise ValueError(f"--policy.device={name!r}: use cpu, cuda, cuda:N or mps")
 
 
 @dataclass
@@ -139,9 +169,9 @@ class FinetuneConfig:
     buffer_size: int = 500_000
     # Transitions collected before the first update, by the start policy (BC) or at random.
     prefill: int = 10_000
-    # Gradient updates per env step (all envs together). 0.02 (one update per 50 env steps) is
-    # what fits 1M env steps into 3 hours on a 2-core CPU (scripts/bench_sac.py; docs/sac.md).
-    updates_per_step: float = 0.02
+    # Gradient updates per env step (all envs together): 0.25 is one update per 4 env steps,
+    # 250k updates in 1M env steps (scripts/bench_sac.py projects the wall time; docs/sac.md).
+    updates_per_step: float = 0.25
     # First updates that train the critics only (actor and temperature frozen), so a BC actor
     # does not follow a still-random critic (0: none; used when fine-tuning, not from scratch).
     critic_warmup_updates: int = 1000
@@ -162,6 +192,18 @@ class FinetuneConfig:
     encoder_dims: tuple[int, ...] = (16, 32, 64)
     encoder_depths: tuple[int, ...] = (1, 1, 1)
     progress: bool = True
+
+    def check_network_and_device(self) -> None:
+        """``--policy.encoder`` names an encoder and ``--policy.device`` is there (imports the
+        policy plugin and torch, so :func:`~uav_lerobot.rl.finetune.finetune` calls it first,
+        before it writes anything, rather than the parser)."""
+        from lerobot_policy_uav.networks import ENCODERS
+
+        if self.policy.encoder not in ENCODERS:
+            raise ValueError(
+                f"--policy.encoder={self.policy.encoder!r}: use one of {', '.join(ENCODERS)}"
+            )
+        resolve_device(self.policy.device)
 
     def _check_eval_scenes(self) -> None:
         """Every periodic-evaluation scene exists and has ``--eval.starts`` fixed starts, so a
@@ -204,10 +246,10 @@ class FinetuneConfig:
         for name, value in positive.items():
             if value <= 0:
                 raise ValueError(f"--{name} must be > 0, got {value}")
-        if self.prefill < 0 or self.updates_per_step < 0 or self.critic_warmup_updates < 0:
-            raise ValueError(
-                "--prefill, --updates_per_step and --critic_warmup_updates must be >= 0"
-            )
+        if self.prefill < 0 or self.critic_warmup_updates < 0:
+            raise ValueError("--prefill and --critic_warmup_updates must be >= 0")
+        if not self.updates_per_step > 0:
+            raise ValueError(f"--updates_per_step must be > 0, got {self.updates_per_step}")
         margin = self.env.shield_margin
         shield_from_flags(
             "env.",

@@ -171,6 +171,7 @@ def _finals(infos: dict[str, Any], done: np.ndarray) -> dict[int, dict[str, np.n
 
 def finetune(cfg: FinetuneConfig) -> FinetuneResult:
     """Run (or resume) the fine-tuning described by ``cfg``; returns where its outputs are."""
+    cfg.check_network_and_device()
     torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
@@ -189,12 +190,16 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
     if resume_from is not None:
         bundle = load_start_policy(
             resume_from / PRETRAINED, cfg.initial_temperature, layer_norm, cfg.policy.device
-        )
+        )  # a uav_sac checkpoint: its own encoder layout
     elif cfg.from_scratch:
         bundle = None  # built after the random prefill, which gives the velocity statistics
     else:
         bundle = load_start_policy(
-            cfg.policy.path, cfg.initial_temperature, layer_norm, cfg.policy.device
+            cfg.policy.path,
+            cfg.initial_temperature,
+            layer_norm,
+            cfg.policy.device,
+            cfg.policy.shared_encoder,
         )
     observations = bundle.observations if bundle is not None else cfg.observations
 
@@ -293,6 +298,8 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
                     cfg.initial_temperature,
                     layer_norm,
                     {
+                        "encoder": cfg.policy.encoder,
+                        "shared_encoder": cfg.policy.shared_encoder,
                         "feature_dim": cfg.feature_dim,
                         "hidden_dims": cfg.hidden_dims,
                         "encoder_dims": cfg.encoder_dims,

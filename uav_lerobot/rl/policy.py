@@ -45,23 +45,37 @@ class PolicyBundle:
         return self.policy.config.observations
 
 
-def _sac_config_from_bc(bc: UAVBCConfig, temperature: float, layer_norm: bool) -> UAVSACConfig:
+def _sac_config_from_bc(
+    bc: UAVBCConfig, temperature: float, layer_norm: bool, shared_encoder: bool
+) -> UAVSACConfig:
     kwargs = {f.name: getattr(bc, f.name) for f in fields(UAVBCConfig) if f.init}
-    return UAVSACConfig(**kwargs, temperature_init=temperature, critic_layer_norm=layer_norm)
+    return UAVSACConfig(
+        **kwargs,
+        temperature_init=temperature,
+        critic_layer_norm=layer_norm,
+        shared_encoder=shared_encoder,
+    )
 
 
 def load_start_policy(
-    path: str | Path, temperature: float, critic_layer_norm: bool, device: str = "cpu"
+    path: str | Path,
+    temperature: float,
+    critic_layer_norm: bool,
+    device: str = "cpu",
+    shared_encoder: bool = True,
 ) -> PolicyBundle:
     """The policy a fine-tuning run starts from: a ``uav_bc`` checkpoint's actor inside a new
-    ``uav_sac`` policy, or a ``uav_sac`` checkpoint as saved (see the module docstring)."""
+    ``uav_sac`` policy (whose critics read the actor's encoder with ``shared_encoder``), or a
+    ``uav_sac`` checkpoint as saved (see the module docstring)."""
     path = Path(path)
     policy_type = read_checkpoint_config(path)["type"]
     config = PreTrainedConfig.from_pretrained(path)
     config.device = device
     if policy_type == "uav_bc":
         bc = UAVBCPolicy.from_pretrained(path, config=config)
-        policy = UAVSACPolicy(_sac_config_from_bc(config, temperature, critic_layer_norm))
+        policy = UAVSACPolicy(
+            _sac_config_from_bc(config, temperature, critic_layer_norm, shared_encoder)
+        )
         policy.actor.load_state_dict(bc.actor.state_dict())
     else:
         policy = UAVSACPolicy.from_pretrained(path, config=config)
@@ -82,8 +96,9 @@ def new_policy(
     velocity_stats: Mapping[str, Mapping[str, np.ndarray]] | None = None,
     device: str = "cpu",
 ) -> PolicyBundle:
-    """A freshly initialised ``uav_sac`` policy for ``observations`` (network sizes in
-    ``network``: ``feature_dim``, ``hidden_dims``, ``encoder_dims``, ``encoder_depths``)."""
+    """A freshly initialised ``uav_sac`` policy for ``observations`` (network fields of
+    ``uav_sac`` in ``network``, e.g. ``encoder``, ``shared_encoder``, ``feature_dim``,
+    ``hidden_dims``, ``encoder_dims``, ``encoder_depths``; the rest take their defaults)."""
     features = dataset_input_features()
     config = UAVSACConfig(
         observations=observations,

@@ -14,17 +14,21 @@ loss also has a behaviour-cloning term, ``bc_weight * mean ||mu(s_demo) - a_demo
 deterministic action ``mu`` (as in Nair et al. 2018, "Overcoming exploration in RL with
 demonstrations"): it holds a pretrained actor near the expert while the critic is still young.
 
-One saving over a textbook implementation: the critic encodes ``s`` once. The actor's loss
-reuses those features (detached, taken before the critic's step), so the critic's ConvNeXt runs
-forward and backward once per update instead of twice. Every loss is checked before its
-optimiser steps: a NaN or inf raises :class:`NonFiniteLossError` and leaves the weights as they
-were.
+Encoding is what an update costs, so each observation is encoded once. The actor's loss reuses
+the critic's features of ``s`` (detached, taken before the critic's step). With the policy's
+``shared_encoder`` (DrQ-v2's layout, the default) there is one encoder, the actor's, trained by
+the critic loss: ``s`` is encoded once with backward, and ``s'`` once, for both the actor's next
+action and the target Q heads. Otherwise (``shared_encoder=false``, the thesis's layout) actor,
+critics and target critics each encode with their own encoder: four passes, two with backward.
+Every loss is checked before its optimiser steps: a NaN or inf raises
+:class:`NonFiniteLossError` and leaves the weights as they were.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
@@ -64,6 +68,19 @@ class SACLosses:
         }
 
 
+@torch.no_grad()
+def soft_next_value(policy: Any, next_obs: Mapping[str, Tensor]) -> Tensor:
+    """``min_i Q'_i(s', a') - alpha log pi(a'|s')`` with ``a' ~ pi(s')``, ``(B,)``."""
+    if policy.config.shared_encoder:
+        next_features = policy.actor.encoder(next_obs)
+        next_action, next_log_prob, _ = policy.actor.sample_and_mean_from_features(next_features)
+        next_q = policy.critic_target.q_values(next_features, next_action)
+    else:
+        next_action, next_log_prob = policy.actor.sample(next_obs)
+        next_q = policy.critic_target(next_obs, next_action)
+    return next_q.min(dim=0).values - policy.temperature * next_log_prob
+
+
 def critic_loss(
     policy: Any,
     obs: Mapping[str, Tensor],
@@ -72,26 +89,44 @@ def critic_loss(
     next_obs: Mapping[str, Tensor],
     terminated: Tensor,
     gamma: float,
+    train_encoder: bool = True,
 ) -> tuple[Tensor, Tensor, Tensor]:
-    """``(loss, critic features of obs, Q(s, a) (num_critics, B))`` of the soft Bellman error."""
-    with torch.no_grad():
-        next_action, next_log_prob = policy.actor.sample(next_obs)
-        next_q = policy.critic_target(next_obs, next_action).min(dim=0).values
-        soft_next = next_q - policy.temperature * next_log_prob
-        target = reward + gamma * (1.0 - terminated) * soft_next
-    features = policy.critic.encode(obs)
+    """``(loss, critic features of obs, Q(s, a) (num_critics, B))`` of the soft Bellman error.
+    ``train_encoder=False`` encodes ``obs`` without gradient (the Q heads alone learn)."""
+    target = reward + gamma * (1.0 - terminated) * soft_next_value(policy, next_obs)
+    with torch.set_grad_enabled(train_encoder and torch.is_grad_enabled()):
+        features = policy.critic_features(obs)
     q = policy.critic.q_values(features, action)
     loss = F.mse_loss(q, target.expand_as(q), reduction="none").mean(dim=1).sum()
     return loss, features, q
+
+
+@contextmanager
+def _frozen(module: torch.nn.Module) -> Iterator[None]:
+    """``module``'s parameters need no gradient inside the block (saves their backward)."""
+    params = [p for p in module.parameters() if p.requires_grad]
+    for p in params:
+        p.requires_grad_(False)
+    try:
+        yield
+    finally:
+        for p in params:
+            p.requires_grad_(True)
 
 
 def actor_losses(
     policy: Any, obs: Mapping[str, Tensor], critic_features: Tensor, target_entropy: float
 ) -> tuple[Tensor, Tensor, Tensor, Tensor]:
     """``(actor loss, temperature loss, log pi (B,), deterministic actions (B, 2))`` for
-    reparameterised samples of ``obs``; the deterministic actions come from the same pass."""
-    action, log_prob, deterministic = policy.actor.sample_and_mean(obs)
-    q = policy.critic.q_values(critic_features.detach(), action).min(dim=0).values
+    reparameterised samples of ``obs``; the deterministic actions come from the same pass. With
+    a shared encoder the actor reads ``critic_features`` (detached) instead of encoding ``obs``."""
+    features = critic_features.detach()
+    if policy.config.shared_encoder:
+        action, log_prob, deterministic = policy.actor.sample_and_mean_from_features(features)
+    else:
+        action, log_prob, deterministic = policy.actor.sample_and_mean(obs)
+    with _frozen(policy.critic):  # the actor's gradient flows through Q, not into it
+        q = policy.critic.q_values(features, action).min(dim=0).values
     actor = (policy.temperature.detach() * log_prob - q).mean()
     temperature = -(policy.log_alpha * (log_prob.detach() + target_entropy)).mean()
     return actor, temperature, log_prob, deterministic
@@ -106,7 +141,7 @@ def bc_loss(deterministic: Tensor, action: Tensor, demo_rows: int) -> Tensor | N
 
 
 def batch_critic_loss(
-    policy: Any, batch: Mapping[str, Any], gamma: float
+    policy: Any, batch: Mapping[str, Any], gamma: float, train_encoder: bool = True
 ) -> tuple[Tensor, Tensor, Tensor]:
     """:func:`critic_loss` of a batch (``observation``, ``next_observation``: canonical inputs;
     ``action``, ``reward``, ``terminated``)."""
@@ -118,6 +153,7 @@ def batch_critic_loss(
         batch["next_observation"],
         batch["terminated"],
         gamma,
+        train_encoder,
     )
 
 
@@ -165,9 +201,11 @@ class SACUpdater:
 
     def __init__(self, policy: Any, hp: SACHyperparameters) -> None:
         self.policy, self.hp = policy, hp
-        self.actor_optimizer = torch.optim.Adam(policy.actor.parameters(), lr=hp.actor_lr)
-        self.critic_optimizer = torch.optim.Adam(policy.critic.parameters(), lr=hp.critic_lr)
-        self.temperature_optimizer = torch.optim.Adam([policy.log_alpha], lr=hp.temperature_lr)
+        groups = policy.get_optim_params()
+        self._actor_params, self._critic_params = groups["actor"], groups["critic"]
+        self.actor_optimizer = torch.optim.Adam(self._actor_params, lr=hp.actor_lr, fused=True)
+        self.critic_optimizer = torch.optim.Adam(self._critic_params, lr=hp.critic_lr, fused=True)
+        self.temperature_optimizer = torch.optim.Adam(groups["temperature"], lr=hp.temperature_lr)
         self._online = list(policy.critic.parameters())
         self._target = list(policy.critic_target.parameters())
 
@@ -189,13 +227,15 @@ class SACUpdater:
     def update(self, batch: Mapping[str, Any], update_actor: bool = True) -> dict[str, float]:
         """One SAC update on a canonical batch (see the module docstring); returns its scalars.
         ``update_actor=False`` steps the critics (and their targets) only: a critic warm-up
-        that keeps a pretrained actor from chasing a still-random critic.
+        that keeps a pretrained actor from chasing a still-random critic; a shared encoder, the
+        actor's, stays frozen then too (only the Q heads learn).
 
         Raises :class:`NonFiniteLossError` before applying a NaN/inf loss."""
         policy, hp = self.policy, self.hp
-        critic, features, q = batch_critic_loss(policy, batch, hp.gamma)
+        train_encoder = update_actor or not policy.config.shared_encoder
+        critic, features, q = batch_critic_loss(policy, batch, hp.gamma, train_encoder)
         _check("critic", critic)
-        self._step(self.critic_optimizer, critic, self._online)
+        self._step(self.critic_optimizer, critic, self._critic_params)
 
         actor, temperature, log_prob, deterministic = actor_losses(
             policy, batch["observation"], features, hp.target_entropy
@@ -206,7 +246,7 @@ class SACUpdater:
         _check("actor", actor)
         _check("temperature", temperature)
         if update_actor:
-            self._step(self.actor_optimizer, actor, policy.actor.parameters())
+            self._step(self.actor_optimizer, actor, self._actor_params)
             self._step(self.temperature_optimizer, temperature, [policy.log_alpha])
 
         with torch.no_grad():

@@ -37,15 +37,22 @@ class UAVBCConfig(PreTrainedConfig):
     # Observation set: O1 map+depth line; O2 O1+velocities; O3 map+depth line+semantic image;
     # O4 map+depth line+semantic line (the thesis's best); O5 O3+velocities; O6 O4+velocities.
     observations: str = "O4"
-    # Features per image input out of its ConvNeXt encoder.
+    # Image encoder: cnn (patchify stem + 3x3 stride-2 convs, flattened; ~10x cheaper on a CPU)
+    # or convnext_gap (the thesis's ConvNeXt with global average pooling). docs/sac.md.
+    encoder: str = "cnn"
+    # Features per image input out of its encoder.
     feature_dim: int = 128
-    # ConvNeXt stage widths and blocks per stage (one stage per entry).
+    # Encoder widths: cnn, the stem's then one stride-2 conv's per further entry; convnext_gap,
+    # one stage per entry with encoder_depths blocks each (cnn ignores encoder_depths).
     encoder_dims: tuple[int, ...] = (16, 32, 64)
     encoder_depths: tuple[int, ...] = (1, 1, 1)
     # Patchify stem: kernel = stride (64x64 map -> 16x16 at 4).
     stem_stride: int = 4
     # Actor MLP widths.
     hidden_dims: tuple[int, ...] = (256, 128)
+    # The 1-D inputs (depth line, one-hot semantic line, velocities) enter the MLPs through a
+    # linear projection to this many values (0: concatenated as they are, the thesis's layout).
+    flat_features: int = 64
     # Bounds of the pre-squash log-std of the Gaussian head.
     log_std_min: float = -5.0
     log_std_max: float = 2.0
@@ -113,11 +120,13 @@ class UAVBCConfig(PreTrainedConfig):
         """The network shape this config describes (shared with ``uav_sac``)."""
         return UAVNetworkSpec(
             observations=self.observations,
+            encoder=self.encoder,
             feature_dim=self.feature_dim,
             encoder_dims=tuple(self.encoder_dims),
             encoder_depths=tuple(self.encoder_depths),
             stem_stride=self.stem_stride,
             hidden_dims=tuple(self.hidden_dims),
+            flat_features=self.flat_features,
         )
 
     @property

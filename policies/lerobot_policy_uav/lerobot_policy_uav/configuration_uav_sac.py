@@ -25,6 +25,10 @@ class UAVSACConfig(UAVBCConfig):
     num_critics: int = 2
     # LayerNorm after each hidden layer of the Q heads (RLPD's recipe when mixing demos).
     critic_layer_norm: bool = False
+    # The critics read the actor's encoder (trained by the critic loss; the actor's loss sees
+    # its features detached, as in DrQ-v2), so an update encodes s with backward once and s'
+    # once; false: the critics have an encoder of their own, with a Polyak target copy.
+    shared_encoder: bool = True
     # Entropy coefficient the temperature parameter starts from (log stored in the weights).
     temperature_init: float = 0.01
 

@@ -12,6 +12,7 @@ from lerobot.utils.constants import ACTION
 from torch import Tensor
 
 from lerobot_policy_uav.configuration_uav_bc import UAVBCConfig
+from lerobot_policy_uav.loading import StrictLoadingMixin
 from lerobot_policy_uav.networks import UAVActor, UAVBinnedActor
 
 ACTION_PAD_KEY = f"{ACTION}_is_pad"
@@ -39,7 +40,7 @@ def masked_regression_loss(
     return per_component.mean(), per_component
 
 
-class UAVBCPolicy(PreTrainedPolicy):
+class UAVBCPolicy(StrictLoadingMixin, PreTrainedPolicy):
     """:class:`~lerobot_policy_uav.networks.UAVActor` trained to imitate the expert's action.
 
     Inputs: the canonical tensors from ``make_uav_bc_pre_post_processors``'s preprocessor.

@@ -16,12 +16,17 @@ from lerobot.policies.pretrained import PreTrainedPolicy
 from torch import Tensor, nn
 
 from lerobot_policy_uav.configuration_uav_sac import UAVSACConfig
+from lerobot_policy_uav.loading import StrictLoadingMixin
 from lerobot_policy_uav.networks import UAVActor, UAVCritic
 
 
-class UAVSACPolicy(PreTrainedPolicy):
+class UAVSACPolicy(StrictLoadingMixin, PreTrainedPolicy):
     """Actor (:class:`UAVActor`, exactly ``uav_bc``'s), critics (:class:`UAVCritic`), a Polyak
     target copy of the critics and ``log_alpha``.
+
+    With ``config.shared_encoder`` (the default) the critics are Q heads over the actor's
+    encoder, and their target copy is of the heads alone (the next state is encoded by the
+    online encoder, as in DrQ-v2); otherwise each critic set has its own encoder.
 
     ``select_action`` is ``tanh(mean)`` in the action box (deterministic, as ``uav_bc``), or a
     sample when ``config.sample_actions``."""
@@ -42,9 +47,12 @@ class UAVSACPolicy(PreTrainedPolicy):
             log_std_min=config.log_std_min,
             log_std_max=config.log_std_max,
         )
-        self.critic = UAVCritic(spec, action_dim, config.num_critics, config.critic_layer_norm)
+        own = not config.shared_encoder
+        self.critic = UAVCritic(
+            spec, action_dim, config.num_critics, config.critic_layer_norm, own_encoder=own
+        )
         self.critic_target = UAVCritic(
-            spec, action_dim, config.num_critics, config.critic_layer_norm
+            spec, action_dim, config.num_critics, config.critic_layer_norm, own_encoder=own
         )
         self.critic_target.load_state_dict(self.critic.state_dict())
         self.critic_target.requires_grad_(False)
@@ -55,11 +63,26 @@ class UAVSACPolicy(PreTrainedPolicy):
         """The entropy coefficient ``alpha = exp(log_alpha)``."""
         return self.log_alpha.exp()
 
+    def critic_features(self, inputs: dict[str, Tensor]) -> Tensor:
+        """The features the critics read: the actor's encoder's (shared) or their own."""
+        if self.config.shared_encoder:
+            return self.actor.encoder(inputs)
+        return self.critic.encode(inputs)
+
     def get_optim_params(self) -> dict[str, Any]:
-        """Parameter groups of SAC's three optimisers: ``actor``, ``critic``, ``temperature``."""
+        """Parameter groups of SAC's three optimisers: ``actor``, ``critic``, ``temperature``.
+        A shared encoder belongs to the critic's group: the critic loss trains it."""
+        if not self.config.shared_encoder:
+            return {
+                "actor": list(self.actor.parameters()),
+                "critic": list(self.critic.parameters()),
+                "temperature": [self.log_alpha],
+            }
+        encoder = list(self.actor.encoder.parameters())
+        encoder_ids = {id(p) for p in encoder}
         return {
-            "actor": list(self.actor.parameters()),
-            "critic": list(self.critic.parameters()),
+            "actor": [p for p in self.actor.parameters() if id(p) not in encoder_ids],
+            "critic": encoder + list(self.critic.parameters()),
             "temperature": [self.log_alpha],
         }
 

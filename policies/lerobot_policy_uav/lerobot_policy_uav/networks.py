@@ -1,20 +1,31 @@
 """The thesis's network, sized for a CPU: shared by ``uav_bc`` (actor) and ``uav_sac`` (actor and
 twin critics).
 
-- :class:`ConvNeXtEncoder`: a compact ConvNeXt (patchify stem, stages of blocks with a 7x7
-  depthwise conv, channels-last LayerNorm, 4x inverted bottleneck and GELU, LayerNorm + 2x2
-  strided conv between stages, global average pool) from one-hot class maps to
-  ``feature_dim`` features; trained from scratch.
-- :class:`UAVEncoder`: one ConvNeXt per image input of the observation set, concatenated with
-  the flattened 1-D inputs (depth line, one-hot semantic line, velocities).
+Two image encoders (``--policy.encoder``), both trained from scratch on one-hot class maps:
+
+- :class:`CNNEncoder` (``cnn``, the default): a patchify stem (kernel = stride) and 2x2
+  stride-2 convs with ReLU, the final map flattened, then Linear + LayerNorm to
+  ``feature_dim`` features; far cheaper than the ConvNeXt at equal batch on a CPU
+  (``scripts/bench_sac.py``), and flattening keeps where things are in the map;
+- :class:`ConvNeXtEncoder` (``convnext_gap``, the thesis's design): a compact ConvNeXt
+  (patchify stem, stages of blocks with a 7x7 depthwise conv, channels-last LayerNorm, 4x
+  inverted bottleneck and GELU, LayerNorm + 2x2 strided conv between stages, global average
+  pool).
+
+- :class:`UAVEncoder`: one image encoder per image input of the observation set, concatenated
+  with the flattened 1-D inputs (depth line, one-hot semantic line, velocities), which pass
+  through a linear projection to ``flat_features`` values first (a rank-``flat_features``
+  factorisation of the MLPs' first layers on them: 448 -> 64 for O4 cuts the MLPs' cost by
+  about half) unless ``flat_features=0``.
 - :class:`UAVActor`: encoder + MLP (256-128, ReLU) + tanh-squashed Gaussian head, actions
   rescaled to the action box (forward [0, 1], yaw rate [-1, 1]).
 
 - :class:`UAVBinnedActor`: the same encoder and MLP with a categorical head over a grid of
   actions (``uav_bc --policy.head=bins``, for experts whose choices are multimodal).
-- :class:`UAVCritic`: ``uav_sac``'s twin critics: one encoder of the same design, then per
-  critic an MLP (256-128) on ``[features, action]`` and a linear Q head (LayerNorm after each
-  hidden layer optionally, as RLPD does for demo mixing).
+- :class:`UAVCritic`: ``uav_sac``'s twin critics: per critic an MLP (256-128) on
+  ``[features, action]`` and a linear Q head (LayerNorm after each hidden layer optionally, as
+  RLPD does for demo mixing), over features from an encoder of the same design: the critic's
+  own (``uav_sac --policy.shared_encoder=false``) or the actor's (``true``, DrQ-v2 style).
 
 Inputs are the canonical tensors of :func:`lerobot_policy_uav.observations.encode_observation`.
 """
@@ -31,24 +42,35 @@ from torch import Tensor, nn
 
 from lerobot_policy_uav.observations import InputSpec, input_specs
 
+#: Image encoders by ``--policy.encoder`` name (the first is the default).
+ENCODERS = ("cnn", "convnext_gap")
+
 
 @dataclass(frozen=True)
 class UAVNetworkSpec:
     """Everything that fixes the network's shape (and so its state dict)."""
 
     observations: str = "O4"
+    encoder: str = "cnn"
     feature_dim: int = 128
     encoder_dims: tuple[int, ...] = (16, 32, 64)
     encoder_depths: tuple[int, ...] = (1, 1, 1)
     stem_stride: int = 4
     hidden_dims: tuple[int, ...] = (256, 128)
+    flat_features: int = 64
 
     def __post_init__(self) -> None:
         input_specs(self.observations)  # validates the set name
-        if len(self.encoder_dims) != len(self.encoder_depths) or not self.encoder_dims:
-            raise ValueError("encoder_dims and encoder_depths must be non-empty and equally long")
+        if self.encoder not in ENCODERS:
+            raise ValueError(f"unknown encoder {self.encoder!r}: use one of {', '.join(ENCODERS)}")
+        if not self.encoder_dims:
+            raise ValueError("encoder_dims must not be empty")
+        if self.encoder == "convnext_gap" and len(self.encoder_dims) != len(self.encoder_depths):
+            raise ValueError("convnext_gap needs encoder_dims and encoder_depths equally long")
         if not self.hidden_dims:
             raise ValueError("hidden_dims must not be empty")
+        if self.flat_features < 0:
+            raise ValueError(f"flat_features must be >= 0, got {self.flat_features}")
 
 
 class ConvNeXtBlock(nn.Module):
@@ -112,6 +134,73 @@ class ConvNeXtEncoder(nn.Module):
         return self.head(self.stages(self.stem_norm(x)).mean(dim=(1, 2)))
 
 
+class CNNEncoder(nn.Module):
+    """A small convolutional encoder: ``(B, in_channels, H, W)`` -> ``(B, feature_dim)``.
+
+    Patchify stem (``stem_stride`` x ``stem_stride``, stride ``stem_stride``) to ``dims[0]``
+    channels, then one 2x2 stride-2 conv per further width, each followed by ReLU; the final
+    map is flattened (where an obstacle lies stays in the features, unlike a global pool) and
+    projected by Linear + LayerNorm. Runs in ``channels_last`` memory, which the CPU's
+    convolution kernels prefer (about twice as fast as the default layout)."""
+
+    def __init__(
+        self,
+        in_channels: int,
+        feature_dim: int,
+        dims: Sequence[int],
+        image_shape: tuple[int, int],
+        stem_stride: int = 4,
+    ) -> None:
+        super().__init__()
+        self.stem = nn.Conv2d(in_channels, dims[0], kernel_size=stem_stride, stride=stem_stride)
+        layers: list[nn.Module] = [nn.ReLU(inplace=True)]
+        for in_dim, out_dim in zip(dims[:-1], dims[1:], strict=True):
+            layers += [nn.Conv2d(in_dim, out_dim, 2, stride=2), nn.ReLU(inplace=True)]
+        self.convs = nn.Sequential(*layers)
+        height, width = (size // stem_stride for size in image_shape)
+        for _ in dims[1:]:
+            height, width = height // 2, width // 2
+        if height < 1 or width < 1:
+            raise ValueError(
+                f"a {image_shape[0]}x{image_shape[1]} image is too small for stem stride "
+                f"{stem_stride} and {len(dims) - 1} stride-2 convs"
+            )
+        self.head = nn.Sequential(
+            nn.Linear(dims[-1] * height * width, feature_dim), nn.LayerNorm(feature_dim)
+        )
+
+    def forward(self, x: Tensor) -> Tensor:
+        """Stem and convs (channels-last), flatten, Linear + LayerNorm."""
+        x = self.convs(self.stem(x.contiguous(memory_format=torch.channels_last)))
+        return self.head(x.flatten(1))
+
+
+def image_encoder(spec: UAVNetworkSpec, image: InputSpec) -> nn.Module:
+    """The encoder ``spec.encoder`` names, for one class-image input."""
+    if spec.encoder == "cnn":
+        return CNNEncoder(
+            image.num_classes, spec.feature_dim, spec.encoder_dims, image.shape, spec.stem_stride
+        )
+    return ConvNeXtEncoder(
+        image.num_classes,
+        spec.feature_dim,
+        spec.encoder_dims,
+        spec.encoder_depths,
+        spec.stem_stride,
+    )
+
+
+def flat_input_dim(spec: UAVNetworkSpec) -> int:
+    """Width of the flattened 1-D inputs of ``spec``'s observation set."""
+    return sum(s.flat_dim for s in input_specs(spec.observations) if not s.is_image)
+
+
+def encoder_output_dim(spec: UAVNetworkSpec) -> int:
+    """Width of :class:`UAVEncoder`'s output for ``spec`` (image features + 1-D part)."""
+    images = sum(spec.feature_dim for s in input_specs(spec.observations) if s.is_image)
+    return images + (spec.flat_features or flat_input_dim(spec))
+
+
 def mlp(in_dim: int, hidden_dims: Sequence[int], layer_norm: bool = False) -> nn.Sequential:
     """``Linear -> [LayerNorm] -> ReLU`` for each width of ``hidden_dims`` (actor and critic
     trunks)."""
@@ -127,27 +216,20 @@ def mlp(in_dim: int, hidden_dims: Sequence[int], layer_norm: bool = False) -> nn
 
 
 class UAVEncoder(nn.Module):
-    """Observation set -> one feature vector: ConvNeXt features of each class image, then the
-    flattened 1-D inputs, in :func:`~lerobot_policy_uav.observations.input_specs` order."""
+    """Observation set -> one feature vector: image-encoder features of each class image, then
+    the flattened 1-D inputs, in :func:`~lerobot_policy_uav.observations.input_specs` order."""
 
     def __init__(self, spec: UAVNetworkSpec) -> None:
         super().__init__()
         self.spec = spec
         self.inputs: tuple[InputSpec, ...] = input_specs(spec.observations)
         self.images = nn.ModuleDict(
-            {
-                s.env_key: ConvNeXtEncoder(
-                    s.num_classes,
-                    spec.feature_dim,
-                    spec.encoder_dims,
-                    spec.encoder_depths,
-                    spec.stem_stride,
-                )
-                for s in self.inputs
-                if s.is_image
-            }
+            {s.env_key: image_encoder(spec, s) for s in self.inputs if s.is_image}
         )
-        self.output_dim = sum(spec.feature_dim if s.is_image else s.flat_dim for s in self.inputs)
+        self.flat = (
+            nn.Linear(flat_input_dim(spec), spec.flat_features) if spec.flat_features else None
+        )
+        self.output_dim = encoder_output_dim(spec)
 
     @property
     def input_channels(self) -> dict[str, int]:
@@ -156,13 +238,11 @@ class UAVEncoder(nn.Module):
 
     def forward(self, inputs: Mapping[str, Tensor]) -> Tensor:
         """``{dataset key: canonical tensor}`` -> ``(B, output_dim)``."""
-        parts = [
-            self.images[s.env_key](inputs[s.dataset_key])
-            if s.is_image
-            else inputs[s.dataset_key].flatten(1)
-            for s in self.inputs
-        ]
-        return torch.cat(parts, dim=1)
+        images = [self.images[s.env_key](inputs[s.dataset_key]) for s in self.inputs if s.is_image]
+        flat = [inputs[s.dataset_key].flatten(1) for s in self.inputs if not s.is_image]
+        if self.flat is None:
+            return torch.cat(images + flat, dim=1)
+        return torch.cat([*images, self.flat(torch.cat(flat, dim=1))], dim=1)
 
 
 class UAVActor(nn.Module):
@@ -193,7 +273,12 @@ class UAVActor(nn.Module):
     def forward(self, inputs: Mapping[str, Tensor]) -> tuple[Tensor, Tensor]:
         """Pre-squash Gaussian ``(mean, log_std)``, each ``(B, action_dim)``; ``log_std`` is
         smoothly bounded to ``[log_std_min, log_std_max]``."""
-        h = self.trunk(self.encoder(inputs))
+        return self.gaussian(self.encoder(inputs))
+
+    def gaussian(self, features: Tensor) -> tuple[Tensor, Tensor]:
+        """:meth:`forward` from encoder features ``(B, encoder.output_dim)`` (so a SAC update
+        can reuse features it already has)."""
+        h = self.trunk(features)
         span = self.log_std_max - self.log_std_min
         log_std = self.log_std_min + 0.5 * span * (torch.tanh(self.log_std(h)) + 1.0)
         return self.mean(h), log_std
@@ -220,7 +305,13 @@ class UAVActor(nn.Module):
     ) -> tuple[Tensor, Tensor, Tensor]:
         """:meth:`sample`'s action and log-density plus :meth:`deterministic`'s action, from
         one forward pass."""
-        mean, log_std = self(inputs)
+        return self.sample_and_mean_from_features(self.encoder(inputs), generator)
+
+    def sample_and_mean_from_features(
+        self, features: Tensor, generator: torch.Generator | None = None
+    ) -> tuple[Tensor, Tensor, Tensor]:
+        """:meth:`sample_and_mean` from encoder features (see :meth:`gaussian`)."""
+        mean, log_std = self.gaussian(features)
         std = log_std.exp()
         noise = torch.randn(mean.shape, generator=generator, device=mean.device, dtype=mean.dtype)
         u = mean + std * noise
@@ -297,10 +388,12 @@ class UAVBinnedActor(nn.Module):
 
 
 class UAVCritic(nn.Module):
-    """Twin (``num_critics``) Q functions over one shared encoder: ``Q_i(s, a)`` for each ``i``.
+    """Twin (``num_critics``) Q functions over one encoder: ``Q_i(s, a)`` for each ``i``.
 
     The encoder is split from the heads so that a SAC update can encode a batch once and reuse
-    the features (:meth:`q_values` on :meth:`encode`'s output)."""
+    the features (:meth:`q_values` on :meth:`encode`'s output). With ``own_encoder=False`` the
+    critic is the Q heads alone and reads features from an encoder it does not own (the
+    actor's, in ``uav_sac --policy.shared_encoder=true``)."""
 
     def __init__(
         self,
@@ -308,12 +401,13 @@ class UAVCritic(nn.Module):
         action_dim: int = 2,
         num_critics: int = 2,
         layer_norm: bool = False,
+        own_encoder: bool = True,
     ) -> None:
         super().__init__()
         if num_critics < 1:
             raise ValueError(f"num_critics must be >= 1, got {num_critics}")
-        self.encoder = UAVEncoder(spec)
-        in_dim = self.encoder.output_dim + action_dim
+        self.encoder = UAVEncoder(spec) if own_encoder else None
+        in_dim = encoder_output_dim(spec) + action_dim
         self.heads = nn.ModuleList(
             nn.Sequential(
                 mlp(in_dim, spec.hidden_dims, layer_norm), nn.Linear(spec.hidden_dims[-1], 1)
@@ -323,6 +417,8 @@ class UAVCritic(nn.Module):
 
     def encode(self, inputs: Mapping[str, Tensor]) -> Tensor:
         """``{dataset key: canonical tensor}`` -> ``(B, encoder.output_dim)`` features."""
+        if self.encoder is None:
+            raise RuntimeError("this critic reads features from a shared encoder: it has none")
         return self.encoder(inputs)
 
     def q_values(self, features: Tensor, action: Tensor) -> Tensor:

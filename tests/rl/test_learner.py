@@ -1,0 +1,96 @@
+"""The learner's network and device options: bad input refused before anything is written, and
+the updates on a CUDA GPU (skipped where there is none)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from uav_lerobot.rl import cli
+from uav_lerobot.rl.buffer import ReplayBuffer
+from uav_lerobot.rl.config import resolve_device
+from uav_lerobot.rl.finetune import _canonical
+from uav_lerobot.rl.policy import new_policy
+from uav_lerobot.rl.sac import SACHyperparameters, SACUpdater
+
+HAS_CUDA = torch.cuda.is_available()
+SMALL = {"feature_dim": 16, "hidden_dims": (32,), "encoder_dims": (8, 16), "encoder_depths": (1,)}
+
+
+@pytest.mark.parametrize(
+    ("flags", "message"),
+    [
+        (["--policy.encoder=resnet"], "--policy.encoder='resnet': use one of cnn, convnext_gap"),
+        (["--updates_per_step=0"], "--updates_per_step must be > 0, got 0"),
+        (["--updates_per_step=-0.5"], "--updates_per_step must be > 0, got -0.5"),
+        (["--policy.device=tpu"], "--policy.device='tpu': use cpu, cuda, cuda:N or mps"),
+        (["--policy.device=cpu:1"], "use cpu, cuda, cuda:N or mps"),
+        pytest.param(
+            ["--policy.device=cuda"],
+            "no CUDA GPU is visible on this machine",
+            marks=pytest.mark.skipif(HAS_CUDA, reason="this machine has a CUDA GPU"),
+        ),
+    ],
+)
+def test_bad_learner_options_are_refused_in_one_line_before_any_output(
+    flags: list[str], message: str, tmp_path: Path, capsys
+) -> None:
+    out = tmp_path / "run"
+    argv = ["--from-scratch=true", f"--output_dir={out}", "--progress=false", *flags]
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("uav-finetune: error: ") and message in err
+    assert "\n" not in err and "Traceback" not in err
+    assert not out.exists()
+
+
+def test_resolve_device_names_what_the_machine_has() -> None:
+    assert resolve_device("cpu") == "cpu"
+    with pytest.raises(ValueError, match="use cpu, cuda, cuda:N or mps"):
+        resolve_device("gpu")
+    if HAS_CUDA:
+        count = torch.cuda.device_count()
+        with pytest.raises(ValueError, match=f"this machine has {count} CUDA GPU"):
+            resolve_device(f"cuda:{count}")
+
+
+def _filled_buffer(bundle, rows: int = 64) -> ReplayBuffer:
+    from uav_lerobot.envs.observations import observation_space, resolve_observation_keys
+
+    space = observation_space(resolve_observation_keys(bundle.observations))
+    buffer = ReplayBuffer(4 * rows, space, 2, num_envs=4)
+    rng = np.random.default_rng(0)
+    space.seed(0)
+
+    def frames() -> dict[str, np.ndarray]:
+        return {k: np.stack([s.sample() for _ in range(4)]) for k, s in space.spaces.items()}
+
+    buffer.start(frames())
+    for _ in range(rows // 4):
+        actions = rng.uniform([0, -1], [1, 1], (4, 2)).astype(np.float32)
+        rewards = rng.normal(size=4).astype(np.float32)
+        buffer.add(actions, rewards, np.zeros(4, bool), np.zeros(4, bool), frames(), {})
+    return buffer
+
+
+@pytest.mark.skipif(not HAS_CUDA, reason="needs a CUDA GPU (none on this machine)")
+def test_updates_on_a_cuda_gpu_match_the_cpu_from_a_host_buffer() -> None:
+    torch.manual_seed(0)
+    cpu = new_policy("O4", 0.2, False, SMALL)
+    torch.manual_seed(0)
+    gpu = new_policy("O4", 0.2, False, SMALL, device="cuda")
+    buffer = _filled_buffer(cpu)
+    rows = buffer.sample_rows(32, np.random.default_rng(1))
+    on_gpu = buffer.batch(rows, "cuda")
+    assert on_gpu["observation"]["observation.occupancy"].device.type == "cuda"
+    assert buffer.obs["occupancy"].__class__ is np.ndarray  # the buffer stays on the host
+    losses = {}
+    for name, bundle, batch in (("cpu", cpu, buffer.batch(rows)), ("cuda", gpu, on_gpu)):
+        # gamma 0: the critic's target is the reward, free of the action samples' RNG.
+        updater = SACUpdater(bundle.policy, SACHyperparameters(3e-4, 3e-4, 3e-4, gamma=0.0))
+        losses[name] = updater.update(_canonical(bundle, batch))["critic_loss"]
+    assert all(p.device.type == "cuda" for p in gpu.policy.parameters())
+    assert losses["cuda"] == pytest.approx(losses["cpu"], rel=1e-3)
