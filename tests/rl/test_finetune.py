@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import torch
 
+from uav_lerobot.rl import checkpoint as ckpt
 from uav_lerobot.rl import cli
 from uav_lerobot.rl import evaluate as evaluate_module
 from uav_lerobot.rl.buffer import ReplayBuffer
@@ -332,3 +333,33 @@ def test_the_periodic_evaluation_averages_every_episode_of_several_scenes(
         assert getattr(both, field) == pytest.approx(expected), field
     with pytest.raises(ValueError, match="no evaluation scene"):
         evaluate(bundle, " , ", starts=2)
+
+
+@pytest.mark.parametrize(
+    ("scores", "best_step"),
+    [
+        # (success, collisions, coverage) of the evaluations at 400 and 800 env steps
+        (((0.5, 0.5, 0.6), (0.5, 0.0, 0.5)), 800),  # equal successes: fewer collisions wins
+        (((0.5, 0.0, 0.6), (0.0, 0.0, 0.9)), 400),  # successes come first
+    ],
+)
+def test_the_best_periodic_evaluation_keeps_its_policy(
+    scores, best_step: int, tmp_path: Path, monkeypatch, capsys
+) -> None:
+    from uav_lerobot.rl import finetune as ft
+    from uav_lerobot.rl.evaluate import EvaluationResult
+
+    results = iter(EvaluationResult(2, cov, ok, hit, 5.0, 1.0) for ok, hit, cov in scores)
+    monkeypatch.setattr(ft, "evaluate", lambda *args, **kwargs: next(results))
+    out = tmp_path / "run"
+    assert cli.main(_args(out)) == 0
+    best = out / "checkpoints" / "best"
+    record = json.loads((best / "best.json").read_text())
+    assert record["env_steps"] == best_step
+    kept = (best / "pretrained_model" / "model.safetensors").read_bytes()
+    same_step = out / "checkpoints" / f"{best_step:09d}" / "pretrained_model"
+    assert kept == (same_step / "model.safetensors").read_bytes()
+    assert f"best periodic evaluation at {best_step} env steps" in capsys.readouterr().out
+    # A resumed run that goes on from before the best drops it with the later CSV rows.
+    ckpt.drop_best_after(out, 399)
+    assert not best.exists()

@@ -9,7 +9,9 @@
   counters) and, for the newest checkpoint only, ``replay_buffer.npz`` (older checkpoints'
   buffers are deleted to save disk: a run resumes from ``last``).
 
-``OUTPUT/checkpoints/last`` is a relative symlink to the newest one.
+``OUTPUT/checkpoints/last`` is a relative symlink to the newest one. ``OUTPUT/checkpoints/best``
+holds the policy of the best periodic evaluation so far (``pretrained_model/`` and
+``best.json``: its env steps and evaluation figures), replaced whenever an evaluation beats it.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -25,6 +28,8 @@ import torch
 
 from uav_lerobot.rl.buffer import ReplayBuffer
 from uav_lerobot.rl.layout import (
+    BEST,
+    BEST_FILE,
     BUFFER_FILE,
     PRETRAINED,
     TRAIN_CONFIG,
@@ -74,6 +79,35 @@ def save_checkpoint(
     os.symlink(folder.name, tmp)
     os.replace(tmp, link)
     return folder
+
+
+def save_best(output_dir: Path, bundle: PolicyBundle, record: dict[str, Any]) -> Path:
+    """Write the policy to ``checkpoints/best/pretrained_model`` (replacing what was there, via a
+    temporary folder so an interrupted save leaves the old best) with ``best.json`` = ``record``;
+    returns the ``pretrained_model`` folder."""
+    root = checkpoints_dir(output_dir)
+    tmp = root / ".best.tmp"
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    model_dir = tmp / PRETRAINED
+    model_dir.mkdir(parents=True)
+    for part in (bundle.policy, bundle.preprocessor, bundle.postprocessor):
+        part.save_pretrained(model_dir)
+    (tmp / BEST_FILE).write_text(json.dumps(record, indent=2) + "\n")
+    best = root / BEST
+    if best.exists():
+        shutil.rmtree(best)
+    os.replace(tmp, best)
+    return best / PRETRAINED
+
+
+def drop_best_after(output_dir: Path, env_steps: int) -> None:
+    """Remove ``checkpoints/best`` if it is from after ``env_steps`` (a resumed run goes on from
+    an earlier checkpoint, and the evaluations after it are dropped with their CSV rows)."""
+    best = checkpoints_dir(output_dir) / BEST
+    record = best / BEST_FILE
+    if record.exists() and json.loads(record.read_text())["env_steps"] > env_steps:
+        shutil.rmtree(best)
 
 
 def load_training_state(

@@ -18,7 +18,7 @@ import draccus
 from uav_lerobot import cli_args
 from uav_lerobot.cli_args import underscore_flags
 from uav_lerobot.rl.config import FinetuneConfig
-from uav_lerobot.rl.layout import PRETRAINED, TRAIN_CONFIG, last_checkpoint
+from uav_lerobot.rl.layout import BEST, PRETRAINED, TRAIN_CONFIG, last_checkpoint
 
 PROG = "uav-finetune"
 
@@ -75,6 +75,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"{PROG}: {result.env_steps} env steps, {result.updates} updates; policy in "
         f"{result.last_checkpoint / PRETRAINED}; curves in {result.output_dir / 'curves.csv'}"
     )
+    if result.best is not None:
+        b = result.best
+        print(
+            f"{PROG}: best periodic evaluation at {b['env_steps']} env steps (success "
+            f"{b['success_rate']:.0%}, collisions {b['collision_rate']:.0%}, coverage "
+            f"{b['coverage']:.1%}): {result.output_dir / 'checkpoints' / BEST / PRETRAINED}"
+        )
     return 0
 
 

@@ -23,6 +23,11 @@ class EvaluationResult:
     time_s: float
     return_: float
 
+    def ranking(self) -> tuple[float, float, float]:
+        """The order of checkpoint selection, larger is better: most successes, then fewest
+        collisions, then most coverage."""
+        return (self.success_rate, -self.collision_rate, self.coverage)
+
     def row(self, env_steps: int) -> dict[str, float]:
         """A row of ``evaluations.csv``."""
         return {

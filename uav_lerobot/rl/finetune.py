@@ -101,6 +101,9 @@ class FinetuneResult:
     last_checkpoint: Path
     env_steps: int
     updates: int
+    #: The best periodic evaluation's ``evaluations.csv`` row (``None`` without evaluations);
+    #: its policy is in ``checkpoints/best/pretrained_model``.
+    best: dict[str, Any] | None = None
 
 
 def _flight_kwargs(cfg: FinetuneConfig) -> dict[str, Any]:
@@ -227,6 +230,7 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
         counters, restored = ckpt.load_training_state(resume_from, updater, rng, buffer)
         buffer.forget_pending()
         dropped = sum(drop_rows_after(f, counters["env_steps"]) for f in (curves_csv, evals_csv))
+        ckpt.drop_best_after(out, counters["env_steps"])
         log.info(
             "resumed from %s at %d env steps (buffer %s; %d later CSV rows dropped)",
             resume_from,
@@ -350,7 +354,12 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
                     cfg.eval.time_limit_s,
                     **_flight_kwargs(cfg),
                 )
-                append_row(evals_csv, result.row(counters["env_steps"]), EVAL_COLUMNS)
+                row = result.row(counters["env_steps"])
+                append_row(evals_csv, row, EVAL_COLUMNS)
+                best = counters.get("best")
+                if best is None or result.ranking() > tuple(best["ranking"]):
+                    counters["best"] = {**row, "ranking": list(result.ranking())}
+                    ckpt.save_best(out, bundle, counters["best"])
                 counters["next_eval"] += cfg.eval.freq
             if bundle is not None and counters["env_steps"] >= counters["next_save"]:
                 counters["next_save"] += cfg.save_freq
@@ -365,4 +374,6 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
     finally:
         bar.close()
         envs.close()
-    return FinetuneResult(out, last_saved, counters["env_steps"], counters["updates"])
+    return FinetuneResult(
+        out, last_saved, counters["env_steps"], counters["updates"], counters.get("best")
+    )

@@ -9,6 +9,8 @@ PRETRAINED = "pretrained_model"
 TRAINING_STATE = "training_state"
 TRAIN_CONFIG = "train_config.json"
 BUFFER_FILE = "replay_buffer.npz"
+BEST = "best"
+BEST_FILE = "best.json"
 
 
 def checkpoints_dir(output_dir: Path) -> Path:
