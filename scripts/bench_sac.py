@@ -12,10 +12,12 @@ Both sides update on the same transitions from the real env (train_1), batch 256
   inputs concatenated as they are);
 - ``ours``: ``uav-finetune``'s default policy (``--policy.encoder=cnn``, the 1-D inputs
   projected to 64 values, the critics reading the actor's encoder: two passes, one with
-  backward).
+  backward);
+- ``frozen``: the same policy with ``--policy.freeze_encoder=true`` (updates on the encoder
+  features stored in the replay buffer: the MLP heads alone).
 
-The two alternate in rounds and each rate is the median over rounds, so a change of load on the
-machine meets both. Then it measures collection (8 envs, this process + 1 worker, the policy
+The three alternate in rounds and each rate is the median over rounds, so a change of load on
+the machine meets all of them. Then it measures collection (8 envs, this process + 1 worker, the policy
 sampling actions) and projects the wall time of 1M env steps at ``uav-finetune``'s default
 update-to-data ratio: ``1M / collection rate + 1M x ratio / update rate``. ``--json=FILE``
 writes the figures for machines to read.
@@ -42,6 +44,7 @@ from uav_lerobot.envs.vector import BatchedVectorEnv
 from uav_lerobot.rl.buffer import ReplayBuffer
 from uav_lerobot.rl.config import FinetuneConfig, resolve_device
 from uav_lerobot.rl.finetune import _canonical
+from uav_lerobot.rl.frozen import encode_features, feature_batch, feature_space
 from uav_lerobot.rl.policy import PolicyBundle, act, new_policy
 from uav_lerobot.rl.sac import SACHyperparameters, SACUpdater
 
@@ -78,21 +81,37 @@ def collect(
 
 
 class TimedLearner:
-    """One side of the comparison: a policy, its updater and the seconds of each round."""
+    """One side of the comparison: a policy, its updater and the seconds of each round.
+    ``frozen``: ``--policy.freeze_encoder=true``, updates on stored encoder features."""
 
-    def __init__(self, name: str, network: dict, device: str, seed: int) -> None:
+    def __init__(
+        self, name: str, network: dict, device: str, seed: int, frozen: bool = False
+    ) -> None:
         torch.manual_seed(seed)
         self.name = name
         self.bundle = new_policy("O4", 0.2, critic_layer_norm=False, network=network, device=device)
-        self.updater = SACUpdater(self.bundle.policy, SACHyperparameters(3e-4, 3e-4, 3e-4))
+        hp = SACHyperparameters(3e-4, 3e-4, 3e-4)
+        self.updater = SACUpdater(self.bundle.policy, hp, freeze_encoder=frozen)
+        self.frozen = frozen
+        self.features: ReplayBuffer | None = None
         self.rng = np.random.default_rng(seed)
         self.device = device
         self.rates: list[float] = []
 
     def update(self, buffer: ReplayBuffer, batch_size: int) -> None:
-        """One update as ``uav-finetune`` runs it: sample, encode, SAC step."""
-        batch = buffer.sample(batch_size, self.rng, self.device)
-        self.updater.update(_canonical(self.bundle, batch))
+        """One update as ``uav-finetune`` runs it: sample, encode (or read the stored
+        features), SAC step."""
+        if not self.frozen:
+            batch = buffer.sample(batch_size, self.rng, self.device)
+            self.updater.update(_canonical(self.bundle, batch))
+            return
+        if self.features is None:  # what a frozen-encoder run stores, once
+            space = feature_space(self.bundle)
+            self.features = buffer.map_observations(
+                space, lambda o: encode_features(self.bundle, o, self.device)
+            )
+        batch = self.features.sample(batch_size, self.rng, self.device)
+        self.updater.update(feature_batch(batch))
 
     def round(self, buffer: ReplayBuffer, batch_size: int, updates: int) -> None:
         """Time ``updates`` updates (synchronised with the device) and keep the rate."""
@@ -165,11 +184,13 @@ def main(argv: list[str] | None = None) -> dict:
     )
 
     baseline = TimedLearner("baseline", BASELINE, device, seed=0)
-    for side in (ours, baseline):  # warm-up: allocator, kernels
+    frozen = TimedLearner("frozen", {}, device, seed=0, frozen=True)
+    sides = (baseline, ours, frozen)
+    for side in sides:  # warm-up: allocator, kernels
         for _ in range(3):
             side.update(buffer, args.batch_size)
     for _ in range(args.rounds):
-        for side in (baseline, ours):
+        for side in sides:
             side.round(buffer, args.batch_size, args.updates)
     speedup = ours.rate / baseline.rate
     print(
@@ -179,6 +200,10 @@ def main(argv: list[str] | None = None) -> dict:
         f"({1e3 / baseline.rate:.1f} ms) = {speedup:.2f}x (target >= 10x)"
     )
 
+    print(
+        f"  with --policy.freeze_encoder=true (MLP heads on stored features): "
+        f"{frozen.rate:.2f}/s ({1e3 / frozen.rate:.1f} ms) = {frozen.rate / baseline.rate:.1f}x"
+    )
     utd = FinetuneConfig(from_scratch=True).updates_per_step
     hours = (1e6 / env_rate + 1e6 * utd / ours.rate) / 3600
     fit = max((3 * 3600 - 1e6 / env_rate) * ours.rate / 1e6, 0.0)
@@ -194,6 +219,7 @@ def main(argv: list[str] | None = None) -> dict:
         "updates_per_env_step": utd,
         "hours_per_1M_env_steps": hours,
         "env_steps_per_s": env_rate,
+        "frozen_encoder_updates_per_s": frozen.rate,
         "device": device_name(device),
     }
     if args.json_path:

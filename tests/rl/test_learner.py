@@ -94,3 +94,78 @@ def test_updates_on_a_cuda_gpu_match_the_cpu_from_a_host_buffer() -> None:
         losses[name] = updater.update(_canonical(bundle, batch))["critic_loss"]
     assert all(p.device.type == "cuda" for p in gpu.policy.parameters())
     assert losses["cuda"] == pytest.approx(losses["cpu"], rel=1e-3)
+
+
+def _frozen_run_args(bc: Path, out: Path, *extra: str) -> list[str]:
+    return [
+        f"--policy.path={bc}",
+        "--policy.freeze_encoder=true",
+        "--env.scene=tiny",
+        "--env.time_limit_s=20",
+        "--env.num_envs=4",
+        "--env.num_workers=0",
+        "--steps=400",
+        "--prefill=200",
+        "--updates_per_step=0.25",
+        "--critic_warmup_updates=10",
+        "--batch_size=32",
+        "--buffer_size=2000",
+        "--eval.freq=0",
+        "--log_freq=200",
+        "--save_freq=400",
+        "--threads=1",
+        "--progress=false",
+        f"--output_dir={out}",
+        *extra,
+    ]
+
+
+def test_a_frozen_encoder_run_stores_features_and_trains_the_heads_alone(
+    tmp_path: Path, make_bc_checkpoint, capsys
+) -> None:
+    from safetensors.torch import load_file
+
+    bc = make_bc_checkpoint("O4", tmp_path / "bc")
+    out = tmp_path / "frozen"
+    assert cli.main(_frozen_run_args(bc, out)) == 0
+    assert "400 env steps, 51 updates" in capsys.readouterr().out
+    last = out / "checkpoints" / "last"
+    start = load_file(bc / "model.safetensors")
+    tuned = load_file(last / "pretrained_model" / "model.safetensors")
+    encoder = [k for k in start if k.startswith("actor.encoder.")]
+    assert encoder and all(torch.equal(tuned[k], start[k]) for k in encoder)
+    heads = [k for k in start if k.startswith("actor.") and k not in encoder]
+    assert any(not torch.equal(tuned[k], start[k]) for k in heads)
+    with np.load(last / "training_state" / "replay_buffer.npz") as stored:
+        assert set(k for k in stored.files if k.startswith("obs/")) == {"obs/features"}
+        assert stored["obs/features"].shape[1] == 128 + 64  # map features + projected lines
+
+
+def test_features_give_the_actions_the_observations_give(make_bc_checkpoint, tmp_path) -> None:
+    from uav_lerobot.envs.explore_env import ExploreEnv
+    from uav_lerobot.rl.frozen import FEATURES, act_on_features, encode_features
+    from uav_lerobot.rl.policy import act, load_start_policy
+
+    bundle = load_start_policy(make_bc_checkpoint("O4", tmp_path / "bc"), 0.01, False)
+    env = ExploreEnv(scene="tiny", observations="O4")
+    frames = [env.reset(seed=1)[0]] + [env.step(np.array([0.5, 0.3]))[0] for _ in range(3)]
+    obs = {k: np.stack([f[k] for f in frames]) for k in frames[0]}
+    features = encode_features(bundle, obs)[FEATURES]
+    np.testing.assert_array_equal(
+        act_on_features(bundle, features, stochastic=False), act(bundle, obs, stochastic=False)
+    )
+
+
+@pytest.mark.parametrize(
+    ("flags", "message"),
+    [
+        (["--from-scratch=true"], "keeps a trained encoder: give --policy.path"),
+        (["--policy.shared_encoder=false"], "it needs --policy.shared_encoder=true"),
+    ],
+)
+def test_a_frozen_encoder_needs_a_trained_shared_one(flags, message, tmp_path, capsys) -> None:
+    argv = ["--policy.freeze_encoder=true", f"--output_dir={tmp_path / 'run'}", *flags]
+    if "--from-scratch=true" not in flags:
+        argv.append(f"--policy.path={tmp_path}")
+    assert cli.main(argv) == 2
+    assert message in capsys.readouterr().err

@@ -9,26 +9,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from lerobot.configs import FeatureType, PreTrainedConfig
+from lerobot.configs import PreTrainedConfig
 from lerobot.policies.factory import get_policy_class, make_pre_post_processors
-from lerobot_policy_uav.configuration_uav_bc import UAVBCConfig
 from lerobot_policy_uav.loading import CheckpointMismatchError
 from lerobot_policy_uav.modeling_uav_bc import UAVBCPolicy
 from lerobot_policy_uav.modeling_uav_sac import UAVSACPolicy
-from lerobot_policy_uav.observations import dataset_input_features
-from lerobot_policy_uav.processor_uav_bc import make_uav_bc_pre_post_processors
 
 from uav_lerobot.envs.explore_env import ExploreEnv
 from uav_lerobot.evaluation.checkpoint import load_checkpoint_pilot
 from uav_lerobot.rl.policy import act, env_batch, load_start_policy, new_policy
-
-VELOCITY_STATS = {
-    "observation.linear_velocity": {
-        "mean": np.array([0.3, 0.0, 0.0]),
-        "std": np.array([0.2, 0.1, 0.0]),
-    },
-    "observation.angular_velocity": {"mean": np.zeros(3), "std": np.array([0.0, 0.0, 0.5])},
-}
 
 
 def _env_observations(observations: str, n: int = 6) -> dict[str, np.ndarray]:
@@ -44,39 +33,12 @@ def _env_observations(observations: str, n: int = 6) -> dict[str, np.ndarray]:
 THESIS_NETWORK = {"encoder": "convnext_gap", "flat_features": 0}
 
 
-def _bc_checkpoint(
-    observations: str, path: Path, head: str = "gaussian", **network: object
-) -> Path:
-    features = dataset_input_features()
-    config = UAVBCConfig(
-        observations=observations,
-        device="cpu",
-        input_features={k: v for k, v in features.items() if v.type is not FeatureType.ACTION},
-        output_features={k: v for k, v in features.items() if v.type is FeatureType.ACTION},
-        head=head,
-        **network,
-    )
-    torch.manual_seed(11)
-    policy = UAVBCPolicy(config)
-    if head == "gaussian":
-        with torch.no_grad():  # make the weights unlike a fresh init (bias the mean head)
-            policy.actor.mean.bias.add_(torch.tensor([0.3, -0.2]))
-    stats = {
-        k: {s: torch.as_tensor(v, dtype=torch.float32) for s, v in d.items()}
-        for k, d in VELOCITY_STATS.items()
-    }
-    pre, post = make_uav_bc_pre_post_processors(config, stats)
-    for part in (policy, pre, post):
-        part.save_pretrained(path)
-    return path
-
-
 @pytest.mark.parametrize("network", [{}, THESIS_NETWORK], ids=["cnn", "convnext_gap"])
 @pytest.mark.parametrize("observations", ["O4", "O6"])
 def test_bc_checkpoint_gives_a_sac_actor_with_bit_identical_actions(
-    observations: str, network: dict, tmp_path: Path
+    observations: str, network: dict, tmp_path: Path, make_bc_checkpoint
 ) -> None:
-    path = _bc_checkpoint(observations, tmp_path / "bc", **network)
+    path = make_bc_checkpoint(observations, tmp_path / "bc", **network)
     config = PreTrainedConfig.from_pretrained(path)
     bc = UAVBCPolicy.from_pretrained(path, config=config).eval()
     pre, post = make_pre_post_processors(config, pretrained_path=str(path))
@@ -90,8 +52,8 @@ def test_bc_checkpoint_gives_a_sac_actor_with_bit_identical_actions(
     assert bundle.policy.temperature.item() == pytest.approx(0.01)
 
 
-def test_a_binned_bc_checkpoint_cannot_start_sac(tmp_path: Path) -> None:
-    path = _bc_checkpoint("O4", tmp_path / "bc", head="bins")
+def test_a_binned_bc_checkpoint_cannot_start_sac(tmp_path: Path, make_bc_checkpoint) -> None:
+    path = make_bc_checkpoint("O4", tmp_path / "bc", head="bins")
     with pytest.raises(ValueError, match="head=bins checkpoint cannot start SAC"):
         load_start_policy(path, temperature=0.01, critic_layer_norm=False)
 
@@ -130,9 +92,9 @@ def _strip_config_fields(checkpoint: Path, names: tuple[str, ...]) -> None:
 
 
 def test_a_checkpoint_from_before_the_encoder_fields_loads_as_the_convnext_it_holds(
-    tmp_path: Path,
+    tmp_path: Path, make_bc_checkpoint
 ) -> None:
-    path = _bc_checkpoint("O4", tmp_path / "bc", **THESIS_NETWORK)
+    path = make_bc_checkpoint("O4", tmp_path / "bc", **THESIS_NETWORK)
     obs = _env_observations("O4")
     expected = act(load_start_policy(path, 0.01, False), obs, stochastic=False)
     _strip_config_fields(path, ("encoder", "flat_features"))
@@ -155,8 +117,10 @@ def test_a_checkpoint_from_before_the_encoder_fields_loads_as_the_convnext_it_ho
         assert torch.equal(reloaded.state_dict()[key], value), key
 
 
-def test_weights_that_do_not_fit_the_config_are_refused_in_one_line(tmp_path: Path) -> None:
-    path = _bc_checkpoint("O4", tmp_path / "bc", **THESIS_NETWORK)
+def test_weights_that_do_not_fit_the_config_are_refused_in_one_line(
+    tmp_path: Path, make_bc_checkpoint
+) -> None:
+    path = make_bc_checkpoint("O4", tmp_path / "bc", **THESIS_NETWORK)
     config_file = path / "config.json"
     saved = json.loads(config_file.read_text())
     config_file.write_text(json.dumps({**saved, "encoder": "cnn"}))

@@ -239,6 +239,27 @@ class ReplayBuffer:
             self._cursor, self._rows_written = cursor, rows_written
             self._pending[:] = data["pending"]
 
+    def map_observations(
+        self,
+        observation_space: spaces.Dict,
+        transform: Any,
+        chunk: int = 1024,
+    ) -> ReplayBuffer:
+        """A copy whose stored observations are ``transform(observations)`` (a dict of arrays
+        for a chunk of rows -> arrays of ``observation_space``), with the same transitions,
+        links and state; e.g. raw observations -> a frozen encoder's features."""
+        copy = ReplayBuffer(self.capacity, observation_space, self.action.shape[1], self.num_envs)
+        filled = self.rows
+        for start in range(0, filled, chunk):
+            part = transform({k: v[start : start + chunk] for k, v in self.obs.items()})
+            for key, store in copy.obs.items():
+                store[start : start + chunk] = part[key]
+        for name in ("action", "reward", "terminated", "next_row", "is_start"):
+            getattr(copy, name)[:filled] = getattr(self, name)[:filled]
+        copy._cursor, copy._rows_written = self._cursor, self._rows_written
+        copy._pending[:] = self._pending
+        return copy
+
     def forget_pending(self) -> None:
         """Drop the envs' in-flight observations (before restarting from new resets)."""
         self._pending[:] = -1

@@ -40,6 +40,9 @@ class PolicySection:
     # Critics reading the actor's encoder (DrQ-v2 layout: one encoder pass with backward per
     # update) instead of their own; for a new policy or a new critic on a uav_bc checkpoint.
     shared_encoder: bool = True
+    # Keep the start checkpoint's encoder as it is: the replay buffer stores its features and
+    # the updates train the MLP heads alone (the cheapest fine-tune; needs --policy.path).
+    freeze_encoder: bool = False
 
 
 def resolve_device(name: str) -> str:
@@ -250,6 +253,16 @@ class FinetuneConfig:
             raise ValueError("--prefill and --critic_warmup_updates must be >= 0")
         if not self.updates_per_step > 0:
             raise ValueError(f"--updates_per_step must be > 0, got {self.updates_per_step}")
+        if self.policy.freeze_encoder and self.from_scratch:
+            raise ValueError(
+                "--policy.freeze_encoder=true keeps a trained encoder: give --policy.path, "
+                "not --from_scratch=true"
+            )
+        if self.policy.freeze_encoder and not self.policy.shared_encoder:
+            raise ValueError(
+                "--policy.freeze_encoder=true stores the actor's encoder features for the "
+                "critics too: it needs --policy.shared_encoder=true"
+            )
         margin = self.env.shield_margin
         shield_from_flags(
             "env.",

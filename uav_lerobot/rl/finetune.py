@@ -32,6 +32,14 @@ from uav_lerobot.rl.buffer import ReplayBuffer
 from uav_lerobot.rl.config import FinetuneConfig
 from uav_lerobot.rl.curves import EVAL_COLUMNS, append_row, drop_rows_after, write_figure
 from uav_lerobot.rl.evaluate import evaluate
+from uav_lerobot.rl.frozen import (
+    FEATURES,
+    act_on_features,
+    encode_features,
+    encode_finals,
+    feature_batch,
+    feature_space,
+)
 from uav_lerobot.rl.layout import PRETRAINED, last_checkpoint
 from uav_lerobot.rl.offline import load_demonstrations
 from uav_lerobot.rl.policy import (
@@ -154,11 +162,12 @@ def _canonical(bundle: PolicyBundle, batch: dict[str, Any]) -> dict[str, Any]:
 def _sample(
     buffer: ReplayBuffer, demos: ReplayBuffer | None, cfg: FinetuneConfig, rng: np.random.Generator
 ) -> dict[str, Any]:
+    device = cfg.policy.device  # batches go to the networks' device (pinned for CUDA)
     if demos is None:
-        return buffer.sample(cfg.batch_size, rng)
+        return buffer.sample(cfg.batch_size, rng, device)
     n_demo = int(round(cfg.batch_size * cfg.offline.ratio))
-    online = buffer.sample(cfg.batch_size - n_demo, rng)
-    offline = demos.sample(n_demo, rng)
+    online = buffer.sample(cfg.batch_size - n_demo, rng, device)
+    offline = demos.sample(n_demo, rng, device)
 
     def cat(a: Any, b: Any) -> Any:
         if isinstance(a, dict):
@@ -215,7 +224,12 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
         cfg.env.num_envs, _env_kwargs(cfg, observations), cfg.env.num_workers, cfg.env.spin_s
     )
     n = cfg.env.num_envs
-    buffer = ReplayBuffer(cfg.buffer_size, envs.single_observation_space, 2, n)
+    frozen, device = cfg.policy.freeze_encoder, cfg.policy.device
+    if frozen:  # the buffers hold the start policy's encoder features (rl/frozen.py)
+        space = feature_space(bundle)
+        if demos is not None:
+            demos = demos.map_observations(space, lambda o: encode_features(bundle, o, device))
+    buffer = ReplayBuffer(cfg.buffer_size, space if frozen else envs.single_observation_space, 2, n)
     counters = {
         "env_steps": 0,
         "updates": 0,
@@ -225,7 +239,11 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
         "next_save": cfg.save_freq,
         "wall_s": 0.0,
     }
-    updater = SACUpdater(bundle.policy, _hyperparameters(cfg)) if bundle is not None else None
+    updater = (
+        SACUpdater(bundle.policy, _hyperparameters(cfg), freeze_encoder=frozen)
+        if bundle is not None
+        else None
+    )
     if resume_from is not None:
         counters, restored = ckpt.load_training_state(resume_from, updater, rng, buffer)
         buffer.forget_pending()
@@ -239,7 +257,8 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
             dropped,
         )
     obs, _ = envs.reset(seed=cfg.seed + counters["env_steps"])
-    buffer.start(obs)
+    stored = encode_features(bundle, obs, device) if frozen else obs
+    buffer.start(stored)
 
     stats = RunningStats()
     episode_return = np.zeros(n)
@@ -277,11 +296,19 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
             # 3./4. Act: random during a from-scratch prefill, else a policy sample.
             if bundle is None:
                 actions = rng.uniform([0.0, -1.0], [1.0, 1.0], size=(n, 2)).astype(np.float32)
+            elif frozen:
+                actions = act_on_features(bundle, stored[FEATURES], True, device)
             else:
-                actions = act(bundle, obs, stochastic=True, device=cfg.policy.device)
+                actions = act(bundle, obs, stochastic=True, device=device)
             next_obs, rewards, terminations, truncations, infos = envs.step(actions)
             done = terminations | truncations
-            buffer.add(actions, rewards, terminations, truncations, next_obs, _finals(infos, done))
+            finals = _finals(infos, done)
+            if frozen:
+                next_stored = encode_features(bundle, next_obs, device)
+                finals = encode_finals(bundle, finals, device)
+            else:
+                next_stored = next_obs
+            buffer.add(actions, rewards, terminations, truncations, next_stored, finals)
             episode_return += rewards
             stats.count_shield(infos)
             for e in np.flatnonzero(done):
@@ -291,7 +318,7 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
                 stats.success.append(bool(final["is_success"][e]))
                 stats.collided.append(bool(final["collided"][e]))
                 episode_return[e] = 0.0
-            obs = next_obs
+            obs, stored = next_obs, next_stored
             counters["env_steps"] += n
             bar.update(n)
 
@@ -318,7 +345,8 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
             if updater is not None and counters["env_steps"] >= prefill_target:
                 counters["owed_updates"] += n * cfg.updates_per_step
                 while counters["owed_updates"] >= 1.0:
-                    batch = _canonical(bundle, _sample(buffer, demos, cfg, rng))
+                    sampled = _sample(buffer, demos, cfg, rng)
+                    batch = feature_batch(sampled) if frozen else _canonical(bundle, sampled)
                     warmup = (
                         not cfg.from_scratch and counters["updates"] < cfg.critic_warmup_updates
                     )

@@ -72,7 +72,7 @@ class SACLosses:
 def soft_next_value(policy: Any, next_obs: Mapping[str, Tensor]) -> Tensor:
     """``min_i Q'_i(s', a') - alpha log pi(a'|s')`` with ``a' ~ pi(s')``, ``(B,)``."""
     if policy.config.shared_encoder:
-        next_features = policy.actor.encoder(next_obs)
+        next_features = policy.critic_features(next_obs)
         next_action, next_log_prob, _ = policy.actor.sample_and_mean_from_features(next_features)
         next_q = policy.critic_target.q_values(next_features, next_action)
     else:
@@ -197,11 +197,20 @@ class SACHyperparameters:
 
 
 class SACUpdater:
-    """Adam optimisers for actor, critics and temperature, and the update of one batch."""
+    """Adam optimisers for actor, critics and temperature, and the update of one batch.
 
-    def __init__(self, policy: Any, hp: SACHyperparameters) -> None:
+    ``freeze_encoder`` leaves the actor's (shared) encoder out of every optimiser: the batches
+    then hold its features (:mod:`uav_lerobot.rl.frozen`) and the heads alone learn."""
+
+    def __init__(self, policy: Any, hp: SACHyperparameters, freeze_encoder: bool = False) -> None:
         self.policy, self.hp = policy, hp
         groups = policy.get_optim_params()
+        if freeze_encoder:
+            if not policy.config.shared_encoder:
+                raise ValueError("a frozen encoder needs a policy whose critics share it")
+            policy.actor.encoder.requires_grad_(False)
+            frozen = {id(p) for p in policy.actor.encoder.parameters()}
+            groups = {k: [p for p in v if id(p) not in frozen] for k, v in groups.items()}
         self._actor_params, self._critic_params = groups["actor"], groups["critic"]
         self.actor_optimizer = torch.optim.Adam(self._actor_params, lr=hp.actor_lr, fused=True)
         self.critic_optimizer = torch.optim.Adam(self._critic_params, lr=hp.critic_lr, fused=True)

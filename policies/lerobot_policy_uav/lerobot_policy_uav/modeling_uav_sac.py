@@ -63,8 +63,14 @@ class UAVSACPolicy(StrictLoadingMixin, PreTrainedPolicy):
         """The entropy coefficient ``alpha = exp(log_alpha)``."""
         return self.log_alpha.exp()
 
-    def critic_features(self, inputs: dict[str, Tensor]) -> Tensor:
-        """The features the critics read: the actor's encoder's (shared) or their own."""
+    def critic_features(self, inputs: dict[str, Tensor] | Tensor) -> Tensor:
+        """The features the critics read: the actor's encoder's (shared) or their own. A tensor
+        is taken as the shared encoder's features already (a frozen encoder's, stored in the
+        replay buffer)."""
+        if isinstance(inputs, Tensor):
+            if not self.config.shared_encoder:
+                raise ValueError("stored features need shared_encoder=true")
+            return inputs
         if self.config.shared_encoder:
             return self.actor.encoder(inputs)
         return self.critic.encode(inputs)
