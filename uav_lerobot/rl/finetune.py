@@ -225,11 +225,14 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
     )
     n = cfg.env.num_envs
     frozen, device = cfg.policy.freeze_encoder, cfg.policy.device
+    stored_space = envs.single_observation_space
     if frozen:  # the buffers hold the start policy's encoder features (rl/frozen.py)
-        space = feature_space(bundle)
+        stored_space = feature_space(bundle)
         if demos is not None:
-            demos = demos.map_observations(space, lambda o: encode_features(bundle, o, device))
-    buffer = ReplayBuffer(cfg.buffer_size, space if frozen else envs.single_observation_space, 2, n)
+            demos = demos.map_observations(
+                stored_space, lambda o: encode_features(bundle, o, device)
+            )
+    buffer = ReplayBuffer(cfg.buffer_size, stored_space, 2, n)
     counters = {
         "env_steps": 0,
         "updates": 0,
