@@ -169,3 +169,41 @@ def test_a_frozen_encoder_needs_a_trained_shared_one(flags, message, tmp_path, c
         argv.append(f"--policy.path={tmp_path}")
     assert cli.main(argv) == 2
     assert message in capsys.readouterr().err
+
+
+def test_learning_rates_reward_scale_and_layer_norm_reach_the_update() -> None:
+    from uav_lerobot.rl.config import FinetuneConfig, OfflineSection, PolicySection
+    from uav_lerobot.rl.finetune import _hyperparameters
+
+    cfg = FinetuneConfig(from_scratch=True, critic_lr=1e-4, temperature_lr=3e-3, reward_scale=0.1)
+    hp = _hyperparameters(cfg)
+    assert (hp.actor_lr, hp.critic_lr, hp.temperature_lr, hp.reward_scale) == (
+        3e-4,
+        1e-4,
+        3e-3,
+        0.1,
+    )
+    assert not cfg.critic_layer_norm
+    assert FinetuneConfig(
+        from_scratch=True, offline=OfflineSection(repo_id="a/b")
+    ).critic_layer_norm
+    forced = PolicySection(critic_layer_norm=True)
+    assert FinetuneConfig(from_scratch=True, policy=forced).critic_layer_norm
+    for flag, bad in (("critic_lr", 0.0), ("temperature_lr", -1.0), ("reward_scale", 0.0)):
+        with pytest.raises(ValueError, match=f"--{flag} must be > 0"):
+            FinetuneConfig(from_scratch=True, **{flag: bad})
+
+
+def test_the_reward_scale_scales_the_critics_target() -> None:
+    from uav_lerobot.rl.sac import batch_critic_loss
+
+    torch.manual_seed(0)
+    bundle = new_policy("O4", 0.2, False, SMALL)
+    buffer = _filled_buffer(bundle)
+    batch = _canonical(bundle, buffer.sample(16, np.random.default_rng(0)))
+    hp = SACHyperparameters(0.0, 0.0, 0.0, gamma=0.0, reward_scale=10.0)
+    with torch.no_grad():
+        _, _, q = batch_critic_loss(bundle.policy, batch, 0.0)
+    scalars = SACUpdater(bundle.policy, hp).update(batch)
+    expected = sum(((q[i] - 10.0 * batch["reward"]) ** 2).mean() for i in range(2))
+    assert scalars["critic_loss"] == pytest.approx(expected.item(), rel=1e-5)

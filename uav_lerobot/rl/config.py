@@ -40,6 +40,9 @@ class PolicySection:
     # Critics reading the actor's encoder (DrQ-v2 layout: one encoder pass with backward per
     # update) instead of their own; for a new policy or a new critic on a uav_bc checkpoint.
     shared_encoder: bool = True
+    # LayerNorm after each hidden layer of new Q heads (RLPD's recipe; unset: on with demo
+    # mixing, --offline.repo_id, off otherwise).
+    critic_layer_norm: bool | None = None
     # Keep the start checkpoint's encoder as it is: the replay buffer stores its features and
     # the updates train the MLP heads alone (the cheapest fine-tune; needs --policy.path).
     freeze_encoder: bool = False
@@ -114,8 +117,6 @@ class OfflineSection:
     root: str | None = None
     # Fraction of each batch drawn from the demos.
     ratio: float = 0.5
-    # LayerNorm in the critics' hidden layers (RLPD's recipe; only for a new critic).
-    critic_layer_norm: bool = True
     # Weight of a behaviour-cloning term on the demo rows in the actor's loss (mean squared
     # error of its deterministic action; 0: pure SAC). Holds a BC actor near the expert while
     # the critic is young.
@@ -163,6 +164,13 @@ class FinetuneConfig:
     resume: bool = False
     # Learning rate of actor, critics and temperature (default: 1e-5 fine-tuning, 3e-4 scratch).
     lr: float | None = None
+    # The critics' and the temperature's own learning rates (default: --lr). A temperature at
+    # lr 1e-5 barely moves in 1M env steps.
+    critic_lr: float | None = None
+    temperature_lr: float | None = None
+    # Rewards are multiplied by this in the updates (the thesis's +150 / -100 terminal rewards
+    # against 0.1 per new cell); curves.csv keeps the unscaled returns.
+    reward_scale: float = 1.0
     # Initial entropy coefficient (default: 0.01 fine-tuning, 0.2 from scratch).
     temperature_init: float | None = None
     batch_size: int = 256
@@ -251,6 +259,12 @@ class FinetuneConfig:
                 raise ValueError(f"--{name} must be > 0, got {value}")
         if self.prefill < 0 or self.critic_warmup_updates < 0:
             raise ValueError("--prefill and --critic_warmup_updates must be >= 0")
+        for name in ("lr", "critic_lr", "temperature_lr"):
+            value = getattr(self, name)
+            if value is not None and not value > 0:
+                raise ValueError(f"--{name} must be > 0, got {value}")
+        if not self.reward_scale > 0:
+            raise ValueError(f"--reward_scale must be > 0, got {self.reward_scale}")
         if not self.updates_per_step > 0:
             raise ValueError(f"--updates_per_step must be > 0, got {self.updates_per_step}")
         if self.policy.freeze_encoder and self.from_scratch:
@@ -299,6 +313,13 @@ class FinetuneConfig:
         if self.lr is not None:
             return self.lr
         return SCRATCH_LR if self.from_scratch else FINETUNE_LR
+
+    @property
+    def critic_layer_norm(self) -> bool:
+        """``--policy.critic_layer_norm``, or on exactly when demos are mixed in."""
+        if self.policy.critic_layer_norm is not None:
+            return self.policy.critic_layer_norm
+        return self.offline.repo_id is not None
 
     @property
     def initial_temperature(self) -> float:

@@ -141,12 +141,13 @@ def _hyperparameters(cfg: FinetuneConfig) -> SACHyperparameters:
     lr = cfg.learning_rate
     return SACHyperparameters(
         actor_lr=lr,
-        critic_lr=lr,
-        temperature_lr=lr,
+        critic_lr=lr if cfg.critic_lr is None else cfg.critic_lr,
+        temperature_lr=lr if cfg.temperature_lr is None else cfg.temperature_lr,
         gamma=cfg.gamma,
         tau=cfg.tau,
         target_entropy=-2.0,
         grad_clip_norm=cfg.grad_clip_norm,
+        reward_scale=cfg.reward_scale,
         bc_weight=cfg.offline.bc_weight,
     )
 
@@ -198,7 +199,7 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
 
     # 1. The policy (and, when resuming, everything else the last checkpoint saved).
     resume_from = last_checkpoint(out) if cfg.resume else None
-    layer_norm = cfg.offline.critic_layer_norm and cfg.offline.repo_id is not None
+    layer_norm = cfg.critic_layer_norm
     if resume_from is not None:
         bundle = load_start_policy(
             resume_from / PRETRAINED, cfg.initial_temperature, layer_norm, cfg.policy.device

@@ -193,6 +193,7 @@ class SACHyperparameters:
     tau: float = 0.005
     target_entropy: float = -2.0
     grad_clip_norm: float = 0.0  # 0: no clipping
+    reward_scale: float = 1.0  # rewards are multiplied by it in the critic's target
     bc_weight: float = 0.0  # weight of the BC term on the batch's demo rows (0: none)
 
 
@@ -242,6 +243,8 @@ class SACUpdater:
         Raises :class:`NonFiniteLossError` before applying a NaN/inf loss."""
         policy, hp = self.policy, self.hp
         train_encoder = update_actor or not policy.config.shared_encoder
+        if hp.reward_scale != 1.0:
+            batch = {**batch, "reward": batch["reward"] * hp.reward_scale}
         critic, features, q = batch_critic_loss(policy, batch, hp.gamma, train_encoder)
         _check("critic", critic)
         self._step(self.critic_optimizer, critic, self._critic_params)
