@@ -17,6 +17,7 @@ import cv2
 from lab.shield_sweep import SELECTION_RULE, SWEEP_MD, read_best
 from uav_lerobot.evaluation.metrics import spearman_rho
 from uav_lerobot.evaluation.plots import coverage_bar_chart
+from uav_lerobot.evaluation.report import recorded_path
 from uav_lerobot.rl.curves import curves_figure, read_rows
 
 THESIS = json.loads((Path(__file__).with_name("thesis_results.json")).read_text())
@@ -39,11 +40,12 @@ def _results(path: Path) -> dict[str, Any] | None:
     return json.loads(path.read_text()) if path.exists() else None
 
 
-def _by_path(results: dict[str, Any]) -> dict[str, str]:
-    """Policy label in ``results`` for each checkpoint path (and the baselines by name)."""
+def _by_path(results: dict[str, Any], path: Path) -> dict[str, str]:
+    """Policy label in ``results`` (read from ``path``) for each checkpoint path (and the
+    baselines by name)."""
     out = {}
     for policy in results["policies"]:
-        key = str(Path(policy["path"]).resolve()) if policy.get("path") else policy["name"]
+        key = str(recorded_path(path, policy["path"])) if policy.get("path") else policy["name"]
         out[key] = policy["name"]
     return out
 
@@ -224,9 +226,10 @@ def write_report(
                     chart, sorted({r[1] for r in rows}), f"{title}: coverage (mean +/- std)"
                 ),
             )
-    results = _results(out / "rl" / "eval" / "results.json")
+    rl_results = out / "rl" / "eval" / "results.json"
+    results = _results(rl_results)
     if results is not None:
-        labels = _by_path(results)
+        labels = _by_path(results, rl_results)
         named = {
             "frontier": labels.get("frontier"),
             "BC": labels.get(

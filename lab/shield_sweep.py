@@ -36,6 +36,7 @@ from lab.paired import (
 from uav_lerobot.cli_args import comma_list
 from uav_lerobot.evaluation.journal import resume_flags
 from uav_lerobot.evaluation.metrics import EpisodeRecord, format_time
+from uav_lerobot.evaluation.report import recorded_path
 from uav_lerobot.scenes.catalog import TEST_SCENES
 
 #: 24 procedural floors used by no training run, test set or other choice in this project
@@ -189,7 +190,9 @@ class SweepRun:
         }
         differing = [k for k, v in expected.items() if config.get(k) != v]
         policy = config["policy"]
-        given = [f"--policy.path={policy['path']}"] if policy["path"] else []
+        given = (
+            [f"--policy.path={recorded_path(results, policy['path'])}"] if policy["path"] else []
+        )
         given += [f"--policy.name={policy['name']}"] if policy["name"] else []
         if sorted(given) != sorted(_canonical(self.policy_flags)):
             differing.append("policy")
@@ -204,7 +207,13 @@ class SweepRun:
 
 
 def _canonical(policy_flags: Sequence[str]) -> list[str]:
-    return [f.replace("--policy=", "--policy.name=", 1) for f in policy_flags]
+    """The policy flags as a run's configuration records them, checkpoint paths resolved."""
+    out = []
+    for flag in policy_flags:
+        if flag.startswith("--policy.path="):
+            flag = f"--policy.path={Path(flag.split('=', 1)[1]).resolve()}"
+        out.append(flag.replace("--policy=", "--policy.name=", 1))
+    return out
 
 
 def run_setting(run: SweepRun, setting: ShieldSetting, out: Path) -> bool:

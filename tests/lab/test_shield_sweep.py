@@ -25,7 +25,7 @@ from uav_lerobot.evaluation.cli import normalize_argv
 from uav_lerobot.evaluation.config import EvalConfig, plan_evaluation
 from uav_lerobot.evaluation.journal import JOURNAL
 from uav_lerobot.evaluation.metrics import EpisodeRecord
-from uav_lerobot.evaluation.report import write_episodes_csv
+from uav_lerobot.evaluation.report import recorded_path, write_episodes_csv
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -246,12 +246,14 @@ def test_the_script_rebuilds_the_published_sweeps_from_their_runs(
     shutil.copytree(published, tmp_path, dirs_exist_ok=True)
     for name in ("sweep.md", "sweep.csv", "best.json"):
         (tmp_path / name).unlink()
-    checkpoint = "/work/data/seed2/shielded/bc_sac/run/checkpoints/last/pretrained_model"
+    # The checkpoint the runs recorded, relative to their folders (not read when reused).
+    recorded = json.loads((tmp_path / chosen / "results.json").read_text())["config"]["policy"]
+    checkpoint = recorded_path(tmp_path / chosen / "results.json", recorded["path"])
     out = subprocess.run(
         [
             sys.executable,
             str(REPO / "lab/sweep_shield.py"),
-            f"--policy_path={checkpoint}",  # as recorded in the runs; not read when reused
+            f"--policy_path={checkpoint}",
             *grid,
             f"--output_dir={tmp_path}",
         ],

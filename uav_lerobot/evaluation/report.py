@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
@@ -59,18 +60,52 @@ def _package_version() -> str:
         return "unknown"
 
 
+def relative_path(path: str, folder: Path) -> str:
+    """``path`` (absolute, or relative to the working directory) relative to ``folder``, so a
+    results file names the same files wherever its folder is copied with them."""
+    return os.path.relpath(os.path.abspath(path), os.path.abspath(folder))
+
+
+def recorded_path(results_json: Path, path: str) -> Path:
+    """A path that ``results_json`` records, resolved (relative ones are to its folder)."""
+    return (results_json.parent / path).resolve()
+
+
+def _relative_config(config: dict[str, Any], folder: Path) -> dict[str, Any]:
+    """The configuration with its file paths (output and dataset folders, checkpoints,
+    floor-plan files) relative to the output folder ``folder``."""
+    out = dict(config)
+    for key in ("output_dir", "record_root"):
+        if out.get(key):
+            out[key] = relative_path(out[key], folder)
+    if isinstance(out.get("scene"), str):
+        out["scene"] = ",".join(
+            relative_path(s, folder) if s.endswith((".yaml", ".yml")) else s
+            for s in out["scene"].split(",")
+        )
+    policy = out.get("policy")
+    if isinstance(policy, dict) and policy.get("path"):
+        paths = policy["path"].split(",")
+        out["policy"] = {**policy, "path": ",".join(relative_path(p, folder) for p in paths)}
+    return out
+
+
 def results_dict(result: EvaluationResult) -> dict[str, Any]:
-    """The ``results.json`` document (schema in docs/evaluation.md)."""
+    """The ``results.json`` document (schema in docs/evaluation.md); its paths are relative
+    to the output folder."""
     plan = result.plan
     summaries = result.summaries()
+    folder = plan.output_dir
     return {
         "format": "uav-eval/1",
         "uav_lerobot_version": _package_version(),
         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "complete": result.complete,
         "wall_time_s": result.wall_time_s,
-        "config": plan.config.to_dict(),
-        "policies": [asdict(p) for p in plan.policies],
+        "config": _relative_config(plan.config.to_dict(), folder),
+        "policies": [
+            {**asdict(p), "path": p.path and relative_path(p.path, folder)} for p in plan.policies
+        ],
         "scenes": list(plan.scenes),
         "starts": {s: list(v) for s, v in plan.starts.items()},
         "coverage_times": [float(t) for t in plan.coverage_times],
