@@ -8,7 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from uav_lerobot.evaluation.config import EvalConfig, PolicyArgs, plan_evaluation
+from uav_lerobot.cli_args import parse_config
+from uav_lerobot.evaluation.cli import normalize_argv
+from uav_lerobot.evaluation.config import EvalConfig, plan_evaluation
 from uav_lerobot.evaluation.report import (
     EvaluationResult,
     recorded_path,
@@ -26,24 +28,26 @@ def test_results_json_records_paths_relative_to_the_output_folder(
     floor = tmp_path / "floors/tiny.yaml"
     floor.parent.mkdir()
     shutil.copy(TINY, floor)
-    cfg = EvalConfig(
-        policy=PolicyArgs(name="random"),
-        scenes=str(floor),  # absolute
-        starts=1,
-        output_dir="runs/eval",  # relative to the working directory
-        record_repo_id="local/rollouts",
-        record_root=str(tmp_path / "data/rollouts"),
-    )
+    flags = [
+        "--policy=random",
+        f"--scenes={floor}",  # absolute
+        "--starts=1",
+        "--output_dir=runs/eval",  # relative to the working directory
+        "--record_repo_id=local/rollouts",
+        f"--record_root={tmp_path / 'data/rollouts'}",
+    ]
+    cfg = parse_config(EvalConfig, normalize_argv(flags), prog="uav-eval")
     doc = results_dict(EvaluationResult(plan=plan_evaluation(cfg), records=[]))
     config = doc["config"]
     assert config["output_dir"] == "."
-    assert config["scenes"] == "../../floors/tiny.yaml"
+    (scenes,) = [v for k, v in config.items() if k in ("scene", "scenes")]
+    assert scenes == "../../floors/tiny.yaml"
     assert config["record_root"] == "../../data/rollouts"
     assert [p["path"] for p in doc["policies"]] == [None]
     assert "/" + tmp_path.name + "/" not in str(config)  # no absolute path left
     results = tmp_path / "runs/eval/results.json"
     assert recorded_path(results, config["record_root"]) == (tmp_path / "data/rollouts").resolve()
-    assert recorded_path(results, config["scenes"]) == floor.resolve()
+    assert recorded_path(results, scenes) == floor.resolve()
 
 
 def test_relative_and_recorded_paths_round_trip(tmp_path: Path) -> None:

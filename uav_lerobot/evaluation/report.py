@@ -78,11 +78,12 @@ def _relative_config(config: dict[str, Any], folder: Path) -> dict[str, Any]:
     for key in ("output_dir", "record_root"):
         if out.get(key):
             out[key] = relative_path(out[key], folder)
-    if isinstance(out.get("scene"), str):
-        out["scene"] = ",".join(
-            relative_path(s, folder) if s.endswith((".yaml", ".yml")) else s
-            for s in out["scene"].split(",")
-        )
+    for key in ("scene", "scenes"):  # uav-eval's --scene (--scenes in older runs)
+        if isinstance(out.get(key), str):
+            out[key] = ",".join(
+                relative_path(s, folder) if s.endswith((".yaml", ".yml")) else s
+                for s in out[key].split(",")
+            )
     policy = out.get("policy")
     if isinstance(policy, dict) and policy.get("path"):
         paths = policy["path"].split(",")
