@@ -12,9 +12,9 @@ rotation and resampling (``window``, ``window_frontier``):
 - ``wall``: follows the wall on its left (crop) and turns right at walls ahead (depth line);
 - ``window``: frontier viewpoints planned on the drone's world grid inside the 4.5 m disk the
   crop always contains, priced by path cost only, at least 0.5 m away; the wall follower when
-  none is reachable (session 6);
-- ``window_frontier``: the library's memoryless pilot (``uav_lerobot/experts/window.py``,
-  session 7), which adds a simulated scan to decide when to turn and look, and a clear-line
+  none is reachable;
+- ``window_frontier``: the library's memoryless pilot (``uav_lerobot/experts/window.py``),
+  which adds a simulated scan to decide when to turn and look, and a clear-line
   test for viewpoints.
 
 The first four are experiments; docs/dagger.md holds their results and what they lack.

@@ -166,7 +166,7 @@ def _fly_until(pilot: WindowFrontierPilot, scene: str, spawn: int, seconds: floa
 
 def test_the_footprint_guard_keeps_it_off_the_door_frame_it_hit_without() -> None:
     """test_B start 43: unguarded, the pilot clips a 0.9 m doorway's frame after 32 s (as in
-    the session-7 evaluation); guarded, it flies on without contact."""
+    the unguarded pilot's test-floor evaluation); guarded, it flies on without contact."""
     unguarded = _fly_until(_Unguarded(), "test_B", 43, 60.0)
     assert unguarded["collided"] and unguarded["time_s"] < 40.0
     guarded = _fly_until(WindowFrontierPilot(), "test_B", 43, 60.0)

@@ -3,8 +3,8 @@
 OpenCV's ``distanceTransform`` (``DIST_L2``, ``DIST_MASK_PRECISE``) runs a SIMD loop whose float32
 rounding depends on the alignment of each output row: the same input written to a fresh NumPy
 array differs by one ulp in some cells from run to run, depending on where the allocator put it
-(measured in session 6, OpenCV 4.13, AVX2: offsets 0 and 32 bytes agree, others differ). That
-made scripted flights, which compare clearances with thresholds, differ between runs.
+(measured with OpenCV 4.13, AVX2: offsets 0 and 32 bytes agree, others differ). That
+would make scripted flights, which compare clearances with thresholds, differ between runs.
 :func:`distance_to_closed` writes into a 64-byte-aligned buffer, so the result depends only on
 the input.
 """
