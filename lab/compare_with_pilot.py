@@ -6,12 +6,12 @@ Usage::
         --starts=test_A:33,test_C:39,test_B:52 --steps=800 --block=100
 
 Flies each evaluation start with the checkpoint (the same seed ``uav-eval`` gives it; through
-the footprint shield with ``--shield``, as ``uav-eval --shield=true``) and asks
+the footprint shield with ``--shield-margin=M``, as ``uav-eval --shield.margin=M``) and asks
 the memoryless pilot what it would do in every state the checkpoint visits (DAgger's labels).
 Prints, per block of steps, the mean forward and yaw-rate commands of both, the mean |yaw rate|
 (a policy that alternates left and right turns has a mean near 0 and a large |yaw rate|) and
-how far the drone moved, the coverage at the block's end and, with ``--shield``, the share of
-the block's steps whose action the shield changed (``--shield-margin`` sets its margin).
+how far the drone moved, the coverage at the block's end and, with the shield, the share of
+the block's steps whose action it changed.
 """
 
 from __future__ import annotations
@@ -26,7 +26,8 @@ from uav_lerobot.envs.explore_env import ExploreEnv
 from uav_lerobot.evaluation.checkpoint import checkpoint_summary, load_checkpoint_pilot
 from uav_lerobot.evaluation.runner import episode_seed
 from uav_lerobot.experts.base import Pilot
-from uav_lerobot.experts.shield import FootprintShield, ShieldConfig, ShieldedPilot
+from uav_lerobot.experts.shield import ShieldConfig
+from uav_lerobot.experts.shield_wrapper import shielded
 from uav_lerobot.experts.window import WindowFrontierPilot
 
 
@@ -39,10 +40,7 @@ def parse_args() -> argparse.Namespace:
     parser.add_argument("--block", type=int, default=100, help="steps per printed row")
     parser.add_argument("--seed", type=int, default=0, help="uav-eval's --seed")
     parser.add_argument(
-        "--shield", action="store_true", help="fly the checkpoint through the footprint shield"
-    )
-    parser.add_argument(
-        "--shield-margin", type=float, default=ShieldConfig.margin, help="the shield's margin (m)"
+        "--shield-margin", type=float, help="fly through the footprint shield with this margin (m)"
     )
     return parser.parse_args()
 
@@ -54,27 +52,26 @@ def compare(
     start: int,
     steps: int,
     seed: int,
-    shield: ShieldConfig | None = None,
+    shield: ShieldConfig,
 ) -> np.ndarray:
     """``(steps, 8)``: at each step of the checkpoint pilot ``policy``'s flight from ``start``
-    (an env with observation ``keys``), its action (after the footprint shield when ``shield``
-    is given), the pilot's label, the drone's (x, y), the coverage (%) after the step and
-    whether the shield changed the action (0 or 1)."""
-    shielded = ShieldedPilot(policy, FootprintShield(shield)) if shield is not None else None
-    env = ExploreEnv(scene=scene, observations=list(keys))
+    (an env with observation ``keys``), its action (after the footprint ``shield`` when it is
+    on), the pilot's label, the drone's (x, y), the coverage (%) after the step and whether the
+    shield changed the action (0 or 1)."""
+    base = ExploreEnv(scene=scene, observations=list(keys))
+    env = shielded(base, shield)
     run_seed = episode_seed(seed, scene, start)
     obs, _ = env.reset(seed=run_seed, options={"scene": scene, "spawn": start})
     torch.manual_seed(run_seed)
-    flier = shielded or policy
-    flier.reset(env)
+    policy.reset(base)
     pilot = WindowFrontierPilot()
     rows = []
     for _ in range(steps):
-        before = shielded.interventions if shielded else 0
-        action, label = flier.act(env, obs), pilot.act(env, obs)
-        x, y = env.runtime.world.pose[:2]
-        obs, _, terminated, truncated, info = env.step(action)
-        changed = shielded.interventions - before if shielded else 0
+        wanted, label = policy.act(base, obs), pilot.act(base, obs)
+        x, y = base.runtime.world.pose[:2]
+        obs, _, terminated, truncated, info = env.step(wanted)
+        action = info.get("executed_action", wanted)
+        changed = int(info.get("shield_intervened", False))
         rows.append((*action, *label, x, y, 100.0 * info["coverage"], changed))
         if terminated or truncated:
             break
@@ -87,7 +84,7 @@ def main() -> None:
     args = parse_args()
     policy = load_checkpoint_pilot(args.policy_path)
     _, keys = checkpoint_summary(args.policy_path)
-    shield = ShieldConfig(margin=args.shield_margin) if args.shield else None
+    shield = ShieldConfig(margin=args.shield_margin)
     for item in args.starts.split(","):
         scene, start = item.rsplit(":", 1)
         rows = compare(policy, keys, scene, int(start), args.steps, args.seed, shield)

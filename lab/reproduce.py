@@ -15,8 +15,8 @@ outputs exist, so an interrupted run continues where it stopped):
   L2 BC on them, then BC+SAC through the 0.1 m footprint shield with those demonstrations mixed
   into every batch and a BC term, and SAC from scratch in the same shielded envs at equal env
   steps; the BC start, BC+SAC (also on sampled actions) and SAC evaluated through the same
-  shield, and the BC start and BC+SAC again through it with ``--shield-turn-steps``, then
-  also ``--shield-held-turn``, then also ``--shield-turn-room`` (the README's best result),
+  shield, and the BC start and BC+SAC again through it with ``--shield.turn_steps``, then
+  also ``--shield.held_turn``, then also ``--shield.turn_room`` (the README's best result),
   and both through the thresholds BC+SAC scores best with on validation floors
   (``lab/sweep_shield.py`` in two rounds, into ``OUTPUT/shielded/shield_sweep``);
 - ``report``: markdown tables next to the thesis's figures and bar charts, in ``OUTPUT/report``.
@@ -117,9 +117,9 @@ class ShieldedRecipe:
     shield_weight: float = 0.5
     bc_weight: float = 10.0
     lr: float = 3e-5
-    turn_steps: int = 12  # the second set of evaluations: escape turns go on (--shield-turn-steps)
-    held_turn: float = 0.15  # the third set: slow kept turns count as held (--shield-held-turn)
-    turn_room: float = 0.0  # the fourth set: moves keep room to turn in place (--shield-turn-room)
+    turn_steps: int = 12  # the second set of evaluations: escape turns go on (--shield.turn_steps)
+    held_turn: float = 0.15  # the third set: slow kept turns count as held (--shield.held_turn)
+    turn_room: float = 0.0  # the fourth set: moves keep room to turn in place (--shield.turn_room)
     # The thresholds chosen for the final BC+SAC policy on validation floors
     # (lab/sweep_shield.py, time limit ``Preset.time_limit_s``): held turn x room to turn
     # at ``turn_steps``, then the winner's held turn and room at each of ``sweep_turn_steps``.
@@ -428,7 +428,7 @@ class Reproduction:
                 [
                     BIN / "uav-eval",
                     *policy_flags,
-                    f"--scenes={p.eval_scenes}",
+                    f"--scene={p.eval_scenes}",
                     *starts,
                     f"--time_limit_s={p.time_limit_s}",
                     f"--workers={self.cfg.workers}",
@@ -539,7 +539,7 @@ class Reproduction:
             saves=4,
         )
         shielded_env = [
-            f"--env.shield_margin={r.shield_margin}",
+            f"--shield.margin={r.shield_margin}",
             f"--env.shield_weight={r.shield_weight}",
             f"--env.time_limit_s={r.train_time_limit_s}",
             f"--eval.time_limit_s={r.train_time_limit_s}",
@@ -563,10 +563,10 @@ class Reproduction:
                 *shielded_env,
             ],
         )
-        shield = ["--shield=true", f"--shield-margin={r.shield_margin}"]
-        turning = [*shield, f"--shield-turn-steps={r.turn_steps}"]
-        held = [*turning, f"--shield-held-turn={r.held_turn}"]
-        room = [*held, f"--shield-turn-room={r.turn_room}"]
+        shield = [f"--shield.margin={r.shield_margin}"]
+        turning = [*shield, f"--shield.turn_steps={r.turn_steps}"]
+        held = [*turning, f"--shield.held_turn={r.held_turn}"]
+        room = [*held, f"--shield.turn_room={r.turn_room}"]
         # The README's best result first, so that a run cut off after it has it: the shield
         # that also keeps room to turn in place, refusing the creeps that end beside a door
         # frame with no straight move left.

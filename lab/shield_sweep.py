@@ -65,7 +65,7 @@ def exact_text(x: float) -> str:
 
 @dataclass(frozen=True)
 class ShieldSetting:
-    """One combination of the shield's thresholds (``uav-eval``'s ``--shield-*`` flags)."""
+    """One combination of the shield's thresholds (``uav-eval``'s ``--shield.*`` flags)."""
 
     margin: float
     turn_steps: int
@@ -86,26 +86,33 @@ class ShieldSetting:
     def eval_flags(self) -> list[str]:
         """The ``uav-eval`` flags that fly a policy through this shield."""
         flags = [
-            "--shield=true",
-            f"--shield-margin={exact_text(self.margin)}",
-            f"--shield-turn-steps={self.turn_steps}",
-            f"--shield-held-turn={exact_text(self.held_turn)}",
+            f"--shield.margin={exact_text(self.margin)}",
+            f"--shield.turn_steps={self.turn_steps}",
+            f"--shield.held_turn={exact_text(self.held_turn)}",
         ]
         if self.turn_room is not None:
-            flags.append(f"--shield-turn-room={exact_text(self.turn_room)}")
+            flags.append(f"--shield.turn_room={exact_text(self.turn_room)}")
         return flags
 
     def matches(self, config: dict[str, Any]) -> bool:
-        """Whether a ``results.json`` configuration flew this shield."""
-        return bool(config.get("shield")) and (
-            math.isclose(config["shield_margin"], self.margin)
-            and config["shield_turn_steps"] == self.turn_steps
-            and math.isclose(config["shield_held_turn"], self.held_turn)
+        """Whether a ``results.json`` configuration flew this shield: its ``shield`` section,
+        or the flat ``shield_*`` flags of results written before that section existed."""
+        shield = config.get("shield")
+        if not isinstance(shield, dict):
+            if not shield:
+                return False
+            shield = {k: config[f"shield_{k}"] for k in ("margin", "turn_steps", "held_turn")}
+            shield["turn_room"] = config["shield_turn_room"]
+        return (
+            shield["margin"] is not None
+            and math.isclose(shield["margin"], self.margin)
+            and shield["turn_steps"] == self.turn_steps
+            and math.isclose(shield["held_turn"], self.held_turn)
             and (
-                config["shield_turn_room"] is None
+                shield["turn_room"] is None
                 if self.turn_room is None
-                else config["shield_turn_room"] is not None
-                and math.isclose(config["shield_turn_room"], self.turn_room)
+                else shield["turn_room"] is not None
+                and math.isclose(shield["turn_room"], self.turn_room)
             )
         )
 
@@ -164,7 +171,7 @@ class SweepRun:
             str(Path(sys.executable).parent / "uav-eval"),
             *self.policy_flags,
             *setting.eval_flags(),
-            f"--scenes={','.join(self.scenes)}",
+            f"--scene={','.join(self.scenes)}",
             f"--starts={self.starts}",
             f"--time_limit_s={exact_text(self.time_limit_s)}",
             f"--seed={self.seed}",
@@ -183,11 +190,12 @@ class SweepRun:
         data = json.loads(results.read_text())
         config = data["config"]
         expected = {
-            "scenes": ",".join(self.scenes),
+            "scene": ",".join(self.scenes),
             "starts": self.starts,
             "time_limit_s": self.time_limit_s,
             "seed": self.seed,
         }
+        config = {"scene": config.get("scenes"), **config}  # results.json before --scene
         differing = [k for k, v in expected.items() if config.get(k) != v]
         policy = config["policy"]
         given = (

@@ -269,7 +269,7 @@ def test_demo_prints_commands_progress_and_summary(demo_run: tuple[Path, str]) -
     for n in range(1, 8):
         assert f"[{n}/7] " in stdout and "done in" in stdout.split(f"[{n}/7] ")[-1]
     assert "uav-demo finished in" in stdout
-    assert "| frontier |" in stdout and "| uav_sac:uav_bc_sac |" in stdout
+    assert "| frontier |" in stdout and "| bc_sac |" in stdout
     assert "pulled copies equal the pushed ones" in stdout
     summary = json.loads((out_dir / "summary.json").read_text())
     assert len(summary["stage_wall_time_s"]) == 7
@@ -343,7 +343,7 @@ def test_demo_evaluation_and_plots(demo_run: tuple[Path, str]) -> None:
     results = json.loads((out_dir / "eval/results.json").read_text())
     assert results["scenes"] == ["tiny"]
     names = [p["name"] for p in results["policies"]]
-    assert names == ["frontier", "uav_sac:uav_bc_sac"]
+    assert names == ["frontier", "bc_sac"]
     for name in names:
         assert results["results"][name]["tiny"]["n_episodes"] == 2
     assert results["complete"] is True

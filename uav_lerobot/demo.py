@@ -26,12 +26,13 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from uav_lerobot.cli_args import parse_config
 from uav_lerobot.data.features import OBSERVATION_FEATURES
 from uav_lerobot.envs.observations import DEPTH, SEMANTIC, resolve_observation_keys
+from uav_lerobot.experts.shield import ShieldConfig
 from uav_lerobot.pipeline.helpers import (
     OutputDirError,
     child_env,
@@ -78,6 +79,9 @@ class DemoConfig:
     eval_scene: str = "test_A"  # evaluation scene (unseen in training)
     eval_starts: int = 3  # evaluation starts (evenly spread over the scene's 60)
     eval_time_limit_s: float = 300.0  # evaluation episode time limit (s of sim time)
+    # The footprint shield that fine-tuning, evaluation and the rollout fly through
+    # (docs/shield.md; off unless --shield.margin).
+    shield: ShieldConfig = field(default_factory=ShieldConfig)
     viz_seconds: float = 120.0  # length of the Rerun rollout (s of sim time)
     workers: int = 2  # uav-eval worker processes
     hub_port: int = 0  # loopback Hub port on 127.0.0.1 (0: any free one)
@@ -311,6 +315,7 @@ class Demo:
                 "--eval.freq=0",
                 f"--seed={c.seed}",
                 f"--output_dir={self.p.finetune}",
+                *c.shield.flags(),
             ],
             "uav-finetune",
         )
@@ -415,12 +420,13 @@ class Demo:
                 str(BIN / "uav-eval"),
                 "--policy=frontier",
                 f"--policy.path={self.p.pulled_policy}",
-                f"--scenes={c.eval_scene}",
+                f"--scene={c.eval_scene}",
                 f"--starts={c.eval_starts}",
                 f"--time-limit-s={c.eval_time_limit_s}",
                 f"--workers={c.workers}",
                 f"--seed={c.seed}",
                 f"--output-dir={self.p.eval}",
+                *c.shield.flags(),
             ],
             "uav-eval",
         )
@@ -449,6 +455,7 @@ class Demo:
                 f"--seconds={c.viz_seconds}",
                 f"--seed={c.seed}",
                 f"--save={self.p.rrd}",
+                *c.shield.flags(),
             ],
             "uav-viz",
             env,

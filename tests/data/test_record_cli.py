@@ -301,9 +301,7 @@ def test_window_frontier_episode(tmp_path: Path) -> None:
 def test_dagger_options_are_checked(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     base = [*SHORT, "--repo-id=local/cli", f"--root={tmp_path / 'ds'}", "--time-limit-s=1"]
     assert main([*base, "--beta=0.5"]) == 2
-    assert "--beta and --learner-shield apply to DAgger only" in capsys.readouterr().err
-    assert main([*base, "--learner-shield=true"]) == 2
-    assert "give --learner-path too" in capsys.readouterr().err
+    assert "--beta applies to DAgger only: give --learner-path too" in capsys.readouterr().err
     assert main([*base, f"--learner-path={tmp_path / 'missing'}"]) == 2
     assert f"learner {tmp_path / 'missing'}" in capsys.readouterr().err
     assert main([*base, "--learner-path=x", "--expert=keyboard"]) == 2
@@ -347,15 +345,15 @@ def test_dagger_with_a_shielded_learner(trained_uav_bc_checkpoint: Path, tmp_pat
         "--episodes=2",
         "--time-limit-s=30",
         f"--learner-path={trained_uav_bc_checkpoint}",
-        "--learner-shield=true",
+        "--shield.margin=0.01",
     )
     assert main(args) == 0
     provs = episode_provenance(root)
     assert [p["seed"] for p in provs] == [0, 1]
     for p in provs:
-        assert p["learner_shield"] is True and p["pilot"] == "dagger_window_frontier"
+        assert p["shield"]["margin"] == 0.01 and p["pilot"] == "dagger_window_frontier"
         assert p["learner_steps"] == p["steps"] and not p["collided"], p
-    # The shielded learner is another learner: its seeds do not count for the bare one.
-    bare = [a for a in args if a != "--learner-shield=true"]
+    # The shielded flights are other flights: their seeds do not count for the bare ones.
+    bare = [a for a in args if a != "--shield.margin=0.01"]
     assert main([*bare, "--resume=true", "--episodes=1", "--time-limit-s=1"]) == 0
     assert seeds(root) == [0, 1, 0]

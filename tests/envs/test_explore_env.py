@@ -24,12 +24,6 @@ def test_check_env_passes(observations: str, controller: str) -> None:
     env.close()
 
 
-def test_check_env_passes_with_the_shield_on() -> None:
-    env = gym.make(ENV_ID, scene="tiny", observations="O4", shield_margin=0.1)
-    check_env(env.unwrapped, skip_render_check=True)
-    env.close()
-
-
 def test_observation_sets_wire_the_thesis_keys() -> None:
     assert OBSERVATION_SETS["O1"] == ("occupancy", "depth_line")
     assert set(OBSERVATION_SETS["O2"]) == {

@@ -67,32 +67,6 @@ def test_vector_env_equals_single_envs(num_workers: int) -> None:
         venv.close()
 
 
-def test_shielded_envs_report_the_executed_actions_through_the_step_table() -> None:
-    """With ``shield_margin`` the worker's envs send ``executed_action`` / ``shield_intervened``
-    back like any numeric info, equal to what the same envs report alone."""
-    kwargs = {**KWARGS, "shield_margin": 0.1, "time_limit_s": 10.0}  # no episode ends
-    num_envs, steps, seed = 2, 12, 3
-    actions = np.tile(np.array([1.0, 0.3], np.float32), (steps, num_envs, 1))
-    alone = [ExploreEnv(**kwargs) for _ in range(num_envs)]
-    for i, env in enumerate(alone):
-        env.reset(seed=seed + i)
-    venv = BatchedVectorEnv(num_envs, kwargs, num_workers=1)
-    try:
-        venv.reset(seed=seed)
-        changed = 0
-        for t in range(steps):
-            _, _, terminated, truncated, infos = venv.step(actions[t])
-            assert not (terminated | truncated).any()
-            for i, env in enumerate(alone):
-                info = env.step(actions[t, i])[4]
-                np.testing.assert_array_equal(infos["executed_action"][i], info["executed_action"])
-                assert infos["shield_intervened"][i] == info["shield_intervened"]
-                changed += info["shield_intervened"]
-        assert changed > 0  # full speed ahead in tiny's rooms meets a wall within 12 steps
-    finally:
-        venv.close()
-
-
 @pytest.mark.parametrize("steps_per_stage", [None, 4])
 def test_prepared_resets_start_the_same_episodes_as_resetting(steps_per_stage: int | None) -> None:
     # Spares prepared in idle time must start exactly the episode a reset would, episode after
@@ -269,7 +243,7 @@ def test_a_worker_reports_failures_with_their_traceback() -> None:
     names["control"] = control.name
     parent, child = mp.Pipe()
     worker = threading.Thread(
-        target=_worker, args=(child, 0, range(1, 2), KWARGS, table, names, 2, 0.001)
+        target=_worker, args=(child, 0, range(1, 2), KWARGS, table, names, 2, 0.001, ())
     )
     worker.start()
     try:

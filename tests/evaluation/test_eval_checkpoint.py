@@ -13,6 +13,7 @@ from uav_lerobot.evaluation.checkpoint import (
     CheckpointError,
     checkpoint_observations,
     checkpoint_summary,
+    default_label,
     load_checkpoint_pilot,
     observation_batch,
     read_checkpoint_config,
@@ -82,12 +83,38 @@ def test_observations_come_from_the_config_or_its_input_features():
         checkpoint_observations({})
 
 
-def test_checkpoint_specs_are_labelled_by_their_run_folder(tmp_path):
+def test_checkpoint_specs_are_labelled_by_what_they_are_or_by_label(tmp_path):
     path = _config_dir(tmp_path, {"type": "uav_bc", "observations": "O4"})
     assert checkpoint_summary(path) == ("uav_bc", ("occupancy", "depth_line", "semantic_line"))
     specs = resolve_policies(["random"], [str(path), str(path)])
-    assert [s.name for s in specs] == ["random", "uav_bc:run", "uav_bc:run#2"]
+    assert [s.name for s in specs] == ["random", "bc", "bc#2"]
     assert specs[1].kind == "checkpoint" and specs[1].path == str(path)
+    named = resolve_policies([], [str(path), str(path)], labels=["start"])
+    assert [s.name for s in named] == ["start", "bc"]
+    with pytest.raises(ValueError, match="--label gives 2 names for 1"):
+        resolve_policies([], [str(path)], labels=["a", "b"])
+
+
+def test_a_sac_checkpoint_is_named_by_the_run_that_wrote_it(tmp_path):
+    """``uav-finetune``'s train_config.json beside a uav_sac says how it started: from scratch
+    (sac), from a uav_bc checkpoint (bc_sac), or from another uav_sac (that one's name)."""
+    bc = _config_dir(tmp_path / "bc", {"type": "uav_bc", "observations": "O4"})
+
+    def sac(name: str, run: dict | None) -> Path:
+        path = _config_dir(tmp_path / name, {"type": "uav_sac", "observations": "O4"})
+        if run is not None:
+            (path / "train_config.json").write_text(json.dumps(run))
+        return path
+
+    scratch = sac("scratch", {"from_scratch": True, "policy": {"path": None}})
+    tuned = sac("tuned", {"from_scratch": False, "policy": {"path": str(bc)}})
+    again = sac("again", {"from_scratch": False, "policy": {"path": str(tuned)}})
+    gone = sac("gone", {"from_scratch": False, "policy": {"path": str(tmp_path / "nowhere")}})
+    bare = sac("bare", None)
+    labels = [default_label(p) for p in (bc, scratch, tuned, again, gone, bare)]
+    assert labels == ["bc", "sac", "bc_sac", "bc_sac", "bc_sac", "sac"]
+    specs = resolve_policies([], [str(scratch), str(tuned)], sample_actions=True)
+    assert [s.name for s in specs] == ["sac+sampled", "bc_sac+sampled"]
 
 
 def test_observation_batch_adds_a_batch_dim_and_reshapes():
@@ -166,7 +193,7 @@ def test_uav_eval_runs_a_checkpoint_policy(evaltest_checkpoint, tmp_path):
     args = ["--scenes=tiny", "--starts=2", "--time-limit-s=10", "--workers=1", "--progress=false"]
     assert main([f"--policy.path={evaltest_checkpoint}", *args, f"--output-dir={out}"]) == 0
     results = json.loads((out / "results.json").read_text())
-    assert list(results["results"]) == ["uav_evaltest:evaltest"]
+    assert list(results["results"]) == ["evaltest"]
     assert results["policies"][0]["observations"] == ["occupancy", "depth_line"]
     assert (out / "visitation" / "uav_evaltest-evaltest__tiny.png").is_file()
 
@@ -223,7 +250,8 @@ def test_sampled_actions_are_seeded_per_episode_and_labelled(tmp_path, tiny_sac_
 
     deterministic = flights("mean")
     sampled = flights("sampled", "--sample-actions=true")
-    assert list(deterministic) == ["uav_sac:sac_run"]
-    assert list(sampled) == ["uav_sac:sac_run+sampled"]
-    assert sampled["uav_sac:sac_run+sampled"] != deterministic["uav_sac:sac_run"]
+    assert list(deterministic) == ["sac"]
+    assert list(sampled) == ["sac+sampled"]
+    assert sampled["sac+sampled"] != deterministic["sac"]
+    assert list(flights("named", "--label=mine")) == ["mine"]
     assert flights("again", "--sample-actions=true") == sampled  # the same draws per episode

@@ -2,14 +2,14 @@
 
 import subprocess
 import sys
-from dataclasses import replace
 
 import pytest
 
+from uav_lerobot.cli_args import parse_config
 from uav_lerobot.evaluation.cli import main, normalize_argv
 from uav_lerobot.evaluation.config import EvalConfig, PolicyArgs, plan_evaluation
 from uav_lerobot.evaluation.policies import RandomPilot, make_pilot_factory
-from uav_lerobot.experts.shield import ShieldConfig
+from uav_lerobot.experts.shield import GUARD_MARGIN, ShieldConfig
 
 CLI = [sys.executable, "-m", "uav_lerobot.evaluation.cli"]
 
@@ -61,22 +61,20 @@ def test_other_bad_flags_are_reported(capsys, tmp_path):
     assert "--controller must be one of" in _error(capsys, "--policy=random", "--controller=x")
     assert "unknown observation set" in _error(capsys, "--policy=random", "--observations=O9")
     assert "unknown frontier mode" in _error(capsys, "--frontier-mode=fast")
-    assert "--shield_margin must be >= 0" in _error(
-        capsys, "--policy=random", "--shield=true", "--shield-margin=-0.1"
+    assert "--shield.margin must be >= 0" in _error(
+        capsys, "--policy=random", "--shield.margin=-0.1"
     )
-    assert "give --shield=true too" in _error(capsys, "--policy=random", "--shield-margin=0.1")
-    assert "--shield_turn_steps must be >= 0" in _error(
-        capsys, "--policy=random", "--shield=true", "--shield-turn-steps=-1"
+    assert "--shield.turn_steps must be >= 0" in _error(
+        capsys, "--policy=random", "--shield.margin=0.1", "--shield.turn_steps=-1"
     )
-    assert "give --shield=true too" in _error(capsys, "--policy=random", "--shield-turn-steps=12")
-    assert "--shield_held_turn must be in [0, 1)" in _error(
-        capsys, "--policy=random", "--shield=true", "--shield-held-turn=1"
+    assert "--shield.held_turn must be in [0, 1)" in _error(
+        capsys, "--policy=random", "--shield.margin=0.1", "--shield.held_turn=1"
     )
-    assert "give --shield=true too" in _error(capsys, "--policy=random", "--shield-held-turn=0.1")
-    assert "give --shield=true too" in _error(capsys, "--policy=random", "--shield-turn-room=0.1")
-    assert "--shield_turn_room must be >= 0" in _error(
-        capsys, "--policy=random", "--shield=true", "--shield-turn-room=-0.1"
+    assert "--shield.turn_room must be >= 0" in _error(
+        capsys, "--policy=random", "--shield.margin=0.1", "--shield.turn_room=-0.1"
     )
+    for flag in ("--shield.turn_steps=12", "--shield.held_turn=0.1", "--shield.turn_room=0.1"):
+        assert "give --shield.margin too" in _error(capsys, "--policy=random", flag)
     missing = tmp_path / "nope"
     assert "is not a directory" in _error(capsys, f"--policy.path={missing}")
 
@@ -101,7 +99,7 @@ def test_plan_defaults_to_frontier_on_all_starts_of_the_test_scenes(tmp_path):
 def test_plan_spreads_fewer_starts_and_labels_policies(tmp_path):
     cfg = EvalConfig(
         policy=PolicyArgs(name="random,frontier"),
-        scenes="test_B",
+        scene="test_B",
         starts=4,
         frontier_mode="challenging",
         observations="O1",
@@ -117,9 +115,9 @@ def test_plan_spreads_fewer_starts_and_labels_policies(tmp_path):
 def test_shield_wraps_every_policy_and_marks_its_label(tmp_path):
     cfg = EvalConfig(
         policy=PolicyArgs(name="random,window_frontier"),
-        scenes="test_A",
+        scene="test_A",
         starts=2,
-        shield=True,
+        shield=ShieldConfig(margin=GUARD_MARGIN),
         output_dir=str(tmp_path),
     )
     plan = plan_evaluation(cfg)
@@ -128,36 +126,29 @@ def test_shield_wraps_every_policy_and_marks_its_label(tmp_path):
 
 
 def test_the_shield_options_reach_the_shield_and_the_label(tmp_path):
-    cfg = EvalConfig(
-        policy=PolicyArgs(name="random"),
-        scenes="tiny",
-        starts=1,
-        shield=True,
-        shield_margin=0.1,
-        output_dir=str(tmp_path),
-    )
+    args = ["--policy=random", "--scene=tiny", "--starts=1", f"--output-dir={tmp_path}"]
     cases = [
-        ({}, "random+shield_m0.1", ShieldConfig(margin=0.1)),
-        ({"shield_margin": ShieldConfig.margin}, "random+shield", ShieldConfig()),
-        ({"shield_turn_steps": 12}, "random+shield_m0.1_turn12", ShieldConfig(0.1, turn_steps=12)),
+        ([], "random+shield_m0.1", ShieldConfig(margin=0.1)),
+        (["--shield.margin=0.01"], "random+shield", ShieldConfig(margin=GUARD_MARGIN)),
+        (["--shield.turn_steps=12"], "random+shield_m0.1_turn12", ShieldConfig(0.1, 12)),
         (
-            {"shield_turn_steps": 12, "shield_held_turn": 0.15},
+            ["--shield.turn-steps=12", "--shield.held-turn=0.15"],
             "random+shield_m0.1_turn12_held0.15",
             ShieldConfig(margin=0.1, turn_steps=12, held_turn=0.15),
         ),
         (
-            {"shield_turn_steps": 12, "shield_turn_room": 0.05},
+            ["--shield.turn_steps=12", "--shield.turn_room=0.05"],
             "random+shield_m0.1_turn12_room0.05",
             ShieldConfig(margin=0.1, turn_steps=12, turn_room=0.05),
         ),
     ]
     for options, label, shield in cases:
-        (spec,) = plan_evaluation(replace(cfg, **options)).policies
+        argv = normalize_argv([*args, "--shield.margin=0.1", *options])
+        (spec,) = plan_evaluation(parse_config(EvalConfig, argv)).policies
         assert (spec.name, spec.shield) == (label, shield)
-        assert make_pilot_factory(spec)(0).shield.config == shield
-    (bare,) = plan_evaluation(replace(cfg, shield=False, shield_margin=0.01)).policies
+        assert type(make_pilot_factory(spec)(0)) is RandomPilot  # the runner wraps the env
+    (bare,) = plan_evaluation(parse_config(EvalConfig, normalize_argv(args))).policies
     assert (bare.name, bare.shield) == ("random", None)
-    assert type(make_pilot_factory(bare)(0)) is RandomPilot  # no ShieldedPilot around it
 
 
 def test_help_explains_the_flags():
@@ -165,17 +156,16 @@ def test_help_explains_the_flags():
     for flag in (
         "--policy.name",
         "--policy.path",
-        "--scenes",
+        "--scene",
         "--starts",
         "--time_limit_s",
         "--workers",
         "--record_repo_id",
         "--output_dir",
-        "--shield",
-        "--shield_margin",
-        "--shield_turn_steps",
-        "--shield_held_turn",
-        "--shield_turn_room",
+        "--shield.margin",
+        "--shield.turn_steps",
+        "--shield.held_turn",
+        "--shield.turn_room",
         "--resume",
         "window_frontier (memoryless), random",
     ):

@@ -22,7 +22,7 @@ CLI = [sys.executable, "-m", "uav_lerobot.evaluation.cli"]
 def _config(out: Path, **kwargs) -> EvalConfig:
     fields = dict(
         policy=PolicyArgs(name="random,frontier"),
-        scenes="tiny",
+        scene="tiny",
         starts=2,
         time_limit_s=20.0,
         workers=1,

@@ -20,6 +20,7 @@ import pytest
 from uav_lerobot.evaluation.config import EvalConfig, PolicyArgs, plan_evaluation
 from uav_lerobot.evaluation.journal import JOURNAL
 from uav_lerobot.evaluation.pipeline import evaluate
+from uav_lerobot.experts.shield import GUARD_MARGIN, ShieldConfig
 
 CLI = [sys.executable, "-m", "uav_lerobot.evaluation.cli"]
 POLICIES = "random,frontier,window_frontier"
@@ -113,7 +114,7 @@ def test_cli_run_writes_every_output(tmp_path):
 def _run(tmp_path: Path, workers: int):
     cfg = EvalConfig(
         policy=PolicyArgs(name=POLICIES),
-        scenes="tiny",
+        scene="tiny",
         starts=3,
         time_limit_s=30.0,
         workers=workers,
@@ -138,11 +139,11 @@ def test_the_shield_keeps_the_random_policy_from_colliding(tmp_path):
     def run(shield: bool):
         cfg = EvalConfig(
             policy=PolicyArgs(name="random"),
-            scenes="tiny",
+            scene="tiny",
             starts=3,
             time_limit_s=20.0,
             workers=1,
-            shield=shield,
+            shield=ShieldConfig(margin=GUARD_MARGIN if shield else None),
             progress=False,
             output_dir=str(tmp_path / f"shield_{shield}"),
         )
@@ -231,3 +232,35 @@ def test_recording_saves_every_rollout_as_a_lerobot_dataset(tmp_path):
     resume = [*rec, "--record-resume=true"]
     assert main([*args, *resume, f"--output-dir={tmp_path / 'eval3'}"]) == 0
     assert LeRobotDataset("local/eval_rollouts", root=root).num_episodes == 6
+
+
+def test_a_floor_plan_file_is_named_and_seeded_by_its_name_field(tmp_path, monkeypatch):
+    """The same file, from two folders and spelled two ways, gives the same episodes under
+    its ``name:``; two files with one name are refused."""
+    source = Path(__file__).parents[1] / "rl" / "open_room.yaml"
+    for folder in ("a", "b"):
+        (tmp_path / folder).mkdir()
+        (tmp_path / folder / "room.yaml").write_text(source.read_text())
+    monkeypatch.chdir(tmp_path)
+
+    def run(scene: str):
+        cfg = EvalConfig(
+            policy=PolicyArgs(name="random"),
+            scene=scene,
+            starts=2,
+            time_limit_s=5.0,
+            workers=1,
+            progress=False,
+            output_dir=str(tmp_path / "out" / str(len(scene))),
+        )
+        plan = plan_evaluation(cfg)
+        assert plan.scenes == ("open_room",) and plan.scene_files == {"open_room": scene}
+        return evaluate(plan).records
+
+    here, there = run("a/room.yaml"), run(f"{tmp_path}/b/../b/room.yaml")
+    assert [r.scene for r in here] == ["open_room", "open_room"]
+    assert [(r.seed, r.coverage, r.steps) for r in here] == [
+        (r.seed, r.coverage, r.steps) for r in there
+    ]
+    with pytest.raises(ValueError, match="names 'open_room' twice"):
+        plan_evaluation(EvalConfig(scene="a/room.yaml,b/room.yaml", output_dir=str(tmp_path)))

@@ -1,21 +1,27 @@
-"""The footprint shield: a safety filter around any pilot, memoryless unless it turns."""
+"""The footprint shield: a safety filter on any action, memoryless unless it turns."""
 
 from __future__ import annotations
 
 from dataclasses import replace
+from functools import partial
 
 import numpy as np
 import pytest
+from gymnasium.utils.env_checker import check_env
 
 from uav_lerobot.envs.explore_env import ExploreEnv
+from uav_lerobot.envs.vector import BatchedVectorEnv, make_env
 from uav_lerobot.evaluation.policies import RandomPilot
 from uav_lerobot.experts.following import FootprintGuard
 from uav_lerobot.experts.frontier import Sensors, sensors
-from uav_lerobot.experts.shield import FootprintShield, ShieldConfig, ShieldedPilot
+from uav_lerobot.experts.shield import GUARD_MARGIN, FootprintShield, ShieldConfig
+from uav_lerobot.experts.shield_wrapper import ShieldWrapper, shielded
 from uav_lerobot.mapping.cells import CellState
 from uav_lerobot.mapping.grid import GridSpec
 from uav_lerobot.sim.controllers import unicycle_arc
 from uav_lerobot.sim.spec import DroneSpec
+
+DEFAULT = ShieldConfig(margin=GUARD_MARGIN)
 
 
 @pytest.fixture(scope="module")
@@ -23,14 +29,17 @@ def env() -> ExploreEnv:
     return ExploreEnv(scene="tiny", observations="O4")
 
 
-def _fly(env: ExploreEnv, pilot, seed: int, steps: int) -> tuple[int, dict]:
+def _fly(env, pilot, seed: int, steps: int) -> tuple[int, int, dict]:
+    """Steps flown, shield interventions and the last info of ``pilot`` on ``env``."""
     obs, info = env.reset(seed=seed)
-    pilot.reset(env)
+    pilot.reset(env.unwrapped)
+    interventions = 0
     for t in range(steps):
-        obs, _, terminated, truncated, info = env.step(pilot.act(env, obs))
+        obs, _, terminated, truncated, info = env.step(pilot.act(env.unwrapped, obs))
+        interventions += int(info.get("shield_intervened", False))
         if terminated or truncated:
-            return t + 1, info
-    return steps, info
+            return t + 1, interventions, info
+    return steps, interventions, info
 
 
 @pytest.mark.parametrize("turn_steps", [0, 12])
@@ -38,19 +47,19 @@ def _fly(env: ExploreEnv, pilot, seed: int, steps: int) -> tuple[int, dict]:
 def test_a_shielded_random_pilot_never_collides_where_the_bare_one_does(
     env, seed, turn_steps
 ) -> None:
-    bare_steps, bare = _fly(env, RandomPilot(seed), seed, 150)
+    bare_steps, _, bare = _fly(env, RandomPilot(seed), seed, 150)
     assert bare["collided"] and bare_steps < 150  # the bare random pilot hits a wall
 
-    pilot = ShieldedPilot(RandomPilot(seed), FootprintShield(ShieldConfig(turn_steps=turn_steps)))
-    steps, info = _fly(env, pilot, seed, 150)
+    wrapped = ShieldWrapper(env, replace(DEFAULT, turn_steps=turn_steps))
+    steps, interventions, info = _fly(wrapped, RandomPilot(seed), seed, 150)
     assert steps == 150 and not info["collided"]
-    assert pilot.kind == "random" and 0 < pilot.interventions <= 150
+    assert 0 < interventions <= 150
 
 
 def test_the_shield_passes_safe_actions_unchanged_at_a_spawn(env) -> None:
     env.reset(seed=3)
     s = sensors(env)
-    shield = FootprintShield()
+    shield = FootprintShield(DEFAULT)
     for action in ([0.0, 0.0], [0.0, 1.0], [0.0, -0.5]):  # hover, turns in place
         wanted = np.array(action, np.float32)
         assert np.array_equal(shield.filter(s, wanted), wanted)
@@ -59,7 +68,7 @@ def test_the_shield_passes_safe_actions_unchanged_at_a_spawn(env) -> None:
 def test_the_shield_holds_a_move_into_unseen_space_and_has_no_memory(env) -> None:
     env.reset(seed=3)
     s = sensors(env)
-    shield = FootprintShield()
+    shield = FootprintShield(DEFAULT)
     go = np.array([1.0, 0.0], np.float32)
     seen = shield.filter(s, go)
     # the same pose with nothing mapped: everything beyond the free disk counts as a wall
@@ -69,53 +78,93 @@ def test_the_shield_holds_a_move_into_unseen_space_and_has_no_memory(env) -> Non
 
 
 @pytest.mark.parametrize(("turn_steps", "turn_room"), [(0, None), (12, None), (12, 0.05)])
-def test_the_env_option_flies_exactly_what_a_shielded_pilot_flies(
+def test_the_wrapper_flies_what_the_shield_lets_through_and_charges_the_change(
     turn_steps: int, turn_room: float | None
 ) -> None:
-    """``ExploreEnv(shield_margin=m)`` filters inside ``step`` what ``ShieldedPilot`` filters
-    before it: the same random actions give the same flight, step for step."""
-    margin = 0.1
-    outside = ExploreEnv(scene="tiny", observations="O4")
-    inside = ExploreEnv(
-        scene="tiny",
-        observations="O4",
-        shield_margin=margin,
-        shield_turn_steps=turn_steps,
-        shield_turn_room=turn_room,
-    )
-    config = ShieldConfig(margin=margin, turn_steps=turn_steps, turn_room=turn_room)
-    pilot = ShieldedPilot(RandomPilot(4), FootprintShield(config))
-    wanted_actions = RandomPilot(4)  # seed 4: the escape turns go on for more than one step
-    obs, _ = outside.reset(seed=4)
-    inside.reset(seed=4)
-    pilot.reset(outside)
-    wanted_actions.reset(inside)
+    """``ShieldWrapper`` flies exactly what a :class:`FootprintShield` run by hand on the same
+    sensors gives, and its reward is the env's plus ``-penalty x |a - a_shield|_1``."""
+    config = ShieldConfig(margin=0.1, turn_steps=turn_steps, turn_room=turn_room)
+    by_hand = ExploreEnv(scene="tiny", observations="O4")
+    wrapped = ShieldWrapper(ExploreEnv(scene="tiny", observations="O4"), config, penalty=0.5)
+    shield = FootprintShield(config)
+    pilot = RandomPilot(4)  # seed 4: the escape turns go on for more than one step
+    obs, _ = by_hand.reset(seed=4)
+    wrapped.reset(seed=4)
     interventions = 0
     for _ in range(120):
-        executed = pilot.act(outside, obs)
-        obs, reward, terminated, _, info = outside.step(executed)
-        wanted = wanted_actions.act(inside, obs)
-        _, reward_in, terminated_in, _, info_in = inside.step(wanted)
+        wanted = pilot.act(by_hand, obs)
+        executed = shield.filter(sensors(by_hand), wanted)
+        obs, reward, terminated, _, info = by_hand.step(executed)
+        _, reward_in, terminated_in, _, info_in = wrapped.step(wanted)
         assert np.array_equal(info_in["executed_action"], executed)
         assert np.array_equal(info_in["pose"], info["pose"])
-        assert reward_in == pytest.approx(reward + info_in["reward_shield"])
-        change = np.abs(np.clip(wanted, [0, -1], [1, 1]) - executed).sum()
+        change = np.abs(wanted - executed).sum()
         assert info_in["reward_shield"] == pytest.approx(-0.5 * change)
-        assert terminated_in == terminated
+        assert reward_in == pytest.approx(reward + info_in["reward_shield"])
+        assert info_in["shield_intervened"] == (change > 0) and terminated_in == terminated
         interventions += info_in["shield_intervened"]
         if terminated:
             break
-    assert interventions == pilot.interventions > 0
-    assert not info_in["collided"]
+    assert interventions > 0 and not info_in["collided"]
 
 
-def test_the_env_option_is_off_by_default_and_refuses_a_negative_margin() -> None:
-    env = ExploreEnv(scene="tiny")
-    env.reset(seed=0)
-    info = env.step(np.array([1.0, 0.0], np.float32))[4]
-    assert env.shield is None and "executed_action" not in info and "reward_shield" not in info
-    with pytest.raises(ValueError, match="shield_margin must be >= 0"):
-        ExploreEnv(scene="tiny", shield_margin=-0.1)
+def test_the_wrapper_clips_an_action_to_the_box_before_the_shield(env) -> None:
+    wrapped = ShieldWrapper(env, DEFAULT)
+    wrapped.reset(seed=3)
+    info = wrapped.step(np.array([-0.5, 3.0], np.float32))[4]
+    assert tuple(info["executed_action"]) == (0.0, 1.0) and not info["shield_intervened"]
+
+
+def test_the_shield_is_off_unless_its_margin_is_set(env) -> None:
+    assert not ShieldConfig().on and shielded(env, ShieldConfig()) is env
+    assert isinstance(shielded(env, DEFAULT), ShieldWrapper)
+    with pytest.raises(ValueError, match="needs ShieldConfig.margin"):
+        FootprintShield(ShieldConfig())
+    with pytest.raises(ValueError, match="give --shield.margin too"):
+        ShieldConfig(turn_steps=3)
+    with pytest.raises(ValueError, match=r"--shield.margin must be >= 0"):
+        ShieldConfig(margin=-0.1)
+    with pytest.raises(ValueError, match="penalty must be >= 0"):
+        ShieldWrapper(env, DEFAULT, penalty=-1.0)
+    assert ShieldConfig(margin=0.1, turn_room=0.0).flags() == [
+        "--shield.margin=0.1",
+        "--shield.turn_room=0.0",
+    ]
+
+
+def test_check_env_passes_through_the_shield() -> None:
+    check_env(
+        ShieldWrapper(ExploreEnv(scene="tiny"), ShieldConfig(margin=0.1)), skip_render_check=True
+    )
+
+
+def test_shielded_envs_report_the_executed_actions_through_the_step_table() -> None:
+    """Shielded sub-envs of the batched vector env (a worker's too) send ``executed_action`` /
+    ``shield_intervened`` / ``reward_shield`` back like any numeric info, equal to what the same
+    envs report alone."""
+    kwargs = {"scene": "tiny", "observations": "O4", "time_limit_s": 10.0}  # no episode ends
+    wrappers = (partial(ShieldWrapper, config=ShieldConfig(margin=0.1), penalty=0.5),)
+    num_envs, steps, seed = 2, 12, 3
+    actions = np.tile(np.array([1.0, 0.3], np.float32), (steps, num_envs, 1))
+    alone = [make_env(kwargs, wrappers) for _ in range(num_envs)]
+    for i, env in enumerate(alone):
+        env.reset(seed=seed + i)
+    venv = BatchedVectorEnv(num_envs, kwargs, num_workers=1, wrappers=wrappers)
+    try:
+        venv.reset(seed=seed)
+        changed = 0
+        for t in range(steps):
+            _, rewards, terminated, truncated, infos = venv.step(actions[t])
+            assert not (terminated | truncated).any()
+            for i, env in enumerate(alone):
+                _, reward, _, _, info = env.step(actions[t, i])
+                assert rewards[i] == reward and infos["reward_shield"][i] == info["reward_shield"]
+                np.testing.assert_array_equal(infos["executed_action"][i], info["executed_action"])
+                assert infos["shield_intervened"][i] == info["shield_intervened"]
+                changed += info["shield_intervened"]
+        assert changed > 0  # full speed ahead in tiny's rooms meets a wall within 12 steps
+    finally:
+        venv.close()
 
 
 def _facing_a_wall(gap: float = 0.12) -> tuple[Sensors, FootprintGuard]:

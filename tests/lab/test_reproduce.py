@@ -126,8 +126,8 @@ def test_the_shielded_stage_on_the_full_preset_runs_the_readmes_best_evaluation(
     }
     bc_sac = tmp_path / "shielded/bc_sac/run/checkpoints/last/pretrained_model"
     best = evals["eval_bc_sac_turn_room"]
-    shield = ["--shield=true", "--shield-margin=0.1", "--shield-turn-steps=12"]
-    shield += ["--shield-held-turn=0.15", "--shield-turn-room=0.0"]
+    shield = ["--shield.margin=0.1", "--shield.turn_steps=12"]
+    shield += ["--shield.held_turn=0.15", "--shield.turn_room=0.0"]
     assert best[: 1 + len(shield)] == [f"--policy.path={bc_sac}", *shield]
     assert "--scenes=test_A,test_B,test_C" in best and "--time_limit_s=1500.0" in best
     assert not any(flag.startswith("--starts") for flag in best)  # every start: 60 per scene
@@ -347,26 +347,27 @@ def _check_shielded_recipe(out: Path) -> None:
     sac = json.loads(
         (out / "bc_sac/run/checkpoints/last/pretrained_model/train_config.json").read_text()
     )
-    assert (sac["env"]["shield_margin"], sac["offline"]["repo_id"]) == (0.1, "local/window_O4")
+    assert (sac["shield"]["margin"], sac["offline"]["repo_id"]) == (0.1, "local/window_O4")
     assert sac["offline"]["bc_weight"] == 10.0
     curves = (out / "bc_sac/run/curves.csv").read_text().splitlines()
     assert "shield_rate" in curves[0].split(",") and len(curves) > 1
     scratch = json.loads(
         (out / "sac/run/checkpoints/last/pretrained_model/train_config.json").read_text()
     )
-    assert scratch["from_scratch"] and scratch["env"]["shield_margin"] == 0.1
+    assert scratch["from_scratch"] and scratch["shield"]["margin"] == 0.1
     assert scratch["offline"]["repo_id"] is None and scratch["steps"] == sac["steps"]
     evals = ("eval_bc", "eval_bc_sac", "eval_sac", "eval_bc_sac_sampled")
     turning = ("eval_bc_turn", "eval_bc_sac_turn", "eval_bc_turn_held", "eval_bc_sac_turn_held")
     room = ("eval_bc_turn_room", "eval_bc_sac_turn_room")
     for name in (*evals, *turning, *room):
         config = json.loads((out / name / "results.json").read_text())["config"]
-        assert (config["shield"], config["shield_margin"]) == (True, 0.1)
+        shield = config["shield"]
+        assert shield["margin"] == 0.1
         assert config["sample_actions"] == name.endswith("sampled")
-        assert config["shield_turn_steps"] == (12 if name in turning + room else 0)
+        assert shield["turn_steps"] == (12 if name in turning + room else 0)
         held = name.endswith("held") or name in room
-        assert config["shield_held_turn"] == (0.15 if held else 0.0)
-        assert config["shield_turn_room"] == (0.0 if name in room else None)
+        assert shield["held_turn"] == (0.15 if held else 0.0)
+        assert shield["turn_room"] == (0.0 if name in room else None)
     # Round one: held turn 0.15 with and without the room rule at 12 steps; round two: its
     # winner at 0 and 12 steps, the 12-step run copied from round one; then the test floors
     # through round two's choice.

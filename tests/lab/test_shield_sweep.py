@@ -67,7 +67,7 @@ def test_the_label_names_every_threshold() -> None:
     assert ShieldSetting(0.1, 12, 0.15, 0.0).label == "m0.1_turn12_held0.15_room0"
     off = ShieldSetting(0.1, 12, 0.0, None)
     assert off.label == "m0.1_turn12_held0_roomoff"
-    assert not any(f.startswith("--shield-turn-room") for f in off.eval_flags())
+    assert not any(f.startswith("--shield.turn_room") for f in off.eval_flags())
 
 
 def test_a_value_that_g_would_round_is_written_in_full_and_still_matches_its_run() -> None:
@@ -199,10 +199,10 @@ def test_the_script_runs_uav_eval_per_setting_then_reuses_the_runs(tmp_path: Pat
     assert out.returncode == 0, out.stderr
     for label in ("m0.1_turn12_held0_room0", "m0.1_turn12_held0.15_room0"):
         results = json.loads((tmp_path / label / "results.json").read_text())
-        assert results["complete"] and results["config"]["shield_turn_room"] == 0.0
+        assert results["complete"] and results["config"]["shield"]["turn_room"] == 0.0
     best = json.loads((tmp_path / "best.json").read_text())
     assert best["label"] in out.stdout and best["n_episodes"] == 1
-    assert "--shield-turn-room=0" in best["uav_eval_flags"]
+    assert "--shield.turn_room=0" in best["uav_eval_flags"]
     assert "(chosen)" in (tmp_path / "sweep.md").read_text()
     assert len((tmp_path / "sweep.csv").read_text().splitlines()) == 3
 

@@ -5,12 +5,15 @@ from __future__ import annotations
 import copy
 import csv
 import json
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
 
+from uav_lerobot.experts.shield import ShieldConfig
+from uav_lerobot.experts.shield_wrapper import ShieldWrapper
 from uav_lerobot.rl import cli
 from uav_lerobot.rl.buffer import ReplayBuffer
 from uav_lerobot.rl.config import EvalSection, FinetuneConfig
@@ -90,15 +93,14 @@ def test_a_shielded_run_flies_through_the_shield_and_logs_how_often(tmp_path: Pa
     shield none does, and curves.csv says which share of steps the shield changed."""
     flags = {"steps": 480, "log_freq": 240, "save_freq": 480, "eval.freq": 0}
     out = tmp_path / "run"
-    shield = {"env.shield_margin": 0.1, "env.shield_turn_steps": 12, "env.shield_turn_room": 0.05}
+    shield = {"shield.margin": 0.1, "shield.turn_steps": 12, "shield.turn_room": 0.05}
     assert cli.main(_args(out, **flags, **shield)) == 0
     rows = _rows(out / "curves.csv")
     assert [int(r["episodes"]) for r in rows] == [4, 4]  # all four last their 15 s
     assert all(float(r["collision_rate"]) == 0.0 for r in rows)
     assert all(0.0 < float(r["shield_rate"]) <= 1.0 for r in rows)
     saved = json.loads((last_checkpoint(out) / "pretrained_model/train_config.json").read_text())
-    assert (saved["env"]["shield_margin"], saved["env"]["shield_turn_steps"]) == (0.1, 12)
-    assert saved["env"]["shield_turn_room"] == 0.05
+    assert saved["shield"] == {"margin": 0.1, "turn_steps": 12, "held_turn": 0.0, "turn_room": 0.05}
     bare = tmp_path / "bare"
     assert cli.main(_args(bare, **flags)) == 0
     bare_rows = _rows(bare / "curves.csv")
@@ -221,12 +223,14 @@ def test_bad_invocations_are_refused_with_a_reason(tmp_path: Path, capsys) -> No
     assert "--offline.bc_weight needs demonstrations" in capsys.readouterr().err
     assert cli.main(["--from-scratch=true", "--offline.bc_weight=-1"]) == 2
     assert "must be >= 0" in capsys.readouterr().err
-    assert cli.main(["--from-scratch=true", "--env.shield_margin=-0.1"]) == 2
-    assert "--env.shield_margin must be >= 0" in capsys.readouterr().err
-    assert cli.main(["--from-scratch=true", "--env.shield_turn_steps=-1"]) == 2
-    assert "--env.shield_turn_steps must be >= 0" in capsys.readouterr().err
-    assert cli.main(["--from-scratch=true", "--env.shield_held_turn=1"]) == 2
-    assert "--env.shield_held_turn must be in [0, 1)" in capsys.readouterr().err
+    assert cli.main(["--from-scratch=true", "--shield.margin=-0.1"]) == 2
+    assert "--shield.margin must be >= 0" in capsys.readouterr().err
+    assert cli.main(["--from-scratch=true", "--shield.margin=0.1", "--shield.turn_steps=-1"]) == 2
+    assert "--shield.turn_steps must be >= 0" in capsys.readouterr().err
+    assert cli.main(["--from-scratch=true", "--shield.margin=0.1", "--shield.held_turn=1"]) == 2
+    assert "--shield.held_turn must be in [0, 1)" in capsys.readouterr().err
+    assert cli.main(["--from-scratch=true", "--env.shield_weight=-1"]) == 2
+    assert "--env.shield_weight must be >= 0" in capsys.readouterr().err
     assert cli.main(["--from-scratch=true", "--eval.scene=gen:101,nowhere"]) == 2
     assert "unknown scene 'nowhere'" in capsys.readouterr().err
     assert cli.main(["--from-scratch=true", "--eval.scene=tiny", "--eval.starts=9"]) == 2
@@ -235,12 +239,9 @@ def test_bad_invocations_are_refused_with_a_reason(tmp_path: Path, capsys) -> No
     assert "--eval.starts must be > 0" in capsys.readouterr().err
     # Without periodic evaluations its scenes and starts are not looked at.
     FinetuneConfig(from_scratch=True, eval=EvalSection(scene="nowhere", starts=0, freq=0))
-    assert cli.main(["--from-scratch=true", "--env.shield_turn_steps=12"]) == 2
-    assert "give --env.shield_margin too" in capsys.readouterr().err
-    assert cli.main(["--from-scratch=true", "--env.shield_held_turn=0.15"]) == 2
-    assert "give --env.shield_margin too" in capsys.readouterr().err
-    assert cli.main(["--from-scratch=true", "--env.shield_turn_room=0.05"]) == 2
-    assert "give --env.shield_margin too" in capsys.readouterr().err
+    for flag in ("--shield.turn_steps=12", "--shield.held_turn=0.15", "--shield.turn_room=0.05"):
+        assert cli.main(["--from-scratch=true", flag]) == 2
+        assert "give --shield.margin too" in capsys.readouterr().err
 
 
 @pytest.mark.slow
@@ -295,14 +296,31 @@ def test_the_periodic_evaluation_weights_the_shield_term_as_the_training_envs_do
             OPEN_ROOM,
             starts=2,
             time_limit_s=15.0,
-            shield_margin=0.1,
-            reward_weights={"shield": weight},
+            wrappers=(partial(ShieldWrapper, config=ShieldConfig(margin=0.1), penalty=weight),),
         )
         for weight in (0.0, 0.5, 2.0)
     }
     # The weight changes only the reward: the same flights, paid more the more it counts.
     assert len({(r.coverage, r.time_s) for r in flights.values()}) == 1
     assert flights[0.0].return_ > flights[0.5].return_ > flights[2.0].return_
+
+
+def test_the_periodic_evaluation_flies_the_starts_uav_eval_flies(untrained_policy, monkeypatch):
+    """``--eval.starts=N`` picks the same N evenly spread starts as ``uav-eval --starts=N``."""
+    from uav_lerobot.evaluation.config import EvalConfig, plan_evaluation
+    from uav_lerobot.rl import evaluate as periodic
+
+    flown: list[tuple[str, int]] = []
+    make_env = periodic.make_env
+
+    def spy(kwargs, wrappers=()):
+        flown.append((kwargs["scene"], kwargs["spawn"]))
+        return make_env(kwargs, wrappers)
+
+    monkeypatch.setattr(periodic, "make_env", spy)
+    evaluate(untrained_policy, "tiny", starts=3, time_limit_s=1.0)
+    plan = plan_evaluation(EvalConfig(scene="tiny", starts=3, output_dir="unused"))
+    assert flown == [("tiny", i) for i in plan.starts["tiny"]] == [("tiny", i) for i in (0, 4, 7)]
 
 
 def test_the_periodic_evaluation_averages_every_episode_of_several_scenes(

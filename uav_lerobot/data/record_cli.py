@@ -14,7 +14,7 @@ from __future__ import annotations
 import logging
 import sys
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -29,8 +29,10 @@ from uav_lerobot.data.recorder import (
     RecorderError,
     record_episode,
 )
+from uav_lerobot.envs.registration import TIME_LIMIT_S
 from uav_lerobot.experts.base import Pilot
 from uav_lerobot.experts.dagger import DAggerPilot
+from uav_lerobot.experts.shield import ShieldConfig
 
 logger = logging.getLogger(__name__)
 
@@ -54,7 +56,8 @@ class RecordConfig:
     same command completes an interrupted run. Teleop pilots: SAVE keeps the episode, DISCARD
     drops it, QUIT drops it and stops. Dashes work too (--repo-id = --repo_id).
     With --learner-path, the checkpoint flies and the expert only labels (DAgger; --beta mixes in
-    the expert's own actions; --learner-shield=true flies it through the footprint shield).
+    the expert's own actions). --shield.margin flies every action through the footprint shield
+    (docs/shield.md); the recorded action is then the one flown, or DAgger's label.
     Examples: uav-record --expert=frontier --scene=train_1 --episodes=10 --repo-id=local/uav_expert
     ; uav-record --recipe=datasets/thesis_expert.yaml --repo-id=local/thesis_expert
     ; uav-record --scene=train_1 --episodes=12 --seed=6000 --time-limit-s=300
@@ -69,7 +72,9 @@ class RecordConfig:
     mode: str = "standard"
     # Scene: train_1..3, test_A..C, tiny, gen:<seed> or a floor-plan .yaml path.
     scene: str = "train_1"
-    # Episodes to save in this run (discarded teleop episodes do not count).
+    # Episodes to record (>= 1; discarded teleop episodes do not count). With --seed these are
+    # seeds seed..seed+N-1, and those the dataset already holds (--resume) count as done, so N is
+    # the total of the run and its reruns; without --seed, N new episodes.
     episodes: int = 1
     # Dataset id; the dataset lives in --root.
     repo_id: str = "local/uav_expert"
@@ -84,7 +89,7 @@ class RecordConfig:
     # Spawn: train (random room, random yaw) or an evaluation start index of the scene.
     spawn: str = "train"
     # Episode time limit (s of sim time; 1500 s in the thesis).
-    time_limit_s: float = 1500.0
+    time_limit_s: float = TIME_LIMIT_S
     # Task text stored with every frame (the episode's provenance is appended to it).
     task: str = DEFAULT_TASK
     # Recipe YAML (datasets/<name>.yaml): records its entries instead of --scene/--expert/
@@ -97,9 +102,9 @@ class RecordConfig:
     learner_path: str | None = None
     # DAgger: probability that a step flies the expert's action instead of the learner's.
     beta: float = 0.0
-    # DAgger: fly the learner through the footprint shield (uav_lerobot/experts/shield.py), so
-    # its episodes reach the states it stalls in instead of ending at its first crash.
-    learner_shield: bool = False
+    # The footprint shield every flown action passes (a DAgger learner's too, so its episodes
+    # reach the states it stalls in instead of ending at its first crash).
+    shield: ShieldConfig = field(default_factory=ShieldConfig)
 
 
 @dataclass(frozen=True)
@@ -113,19 +118,27 @@ class RecipeEntry:
     seed: int | None = None
     controller: str = "ideal"
     spawn: str | int = "train"
-    time_limit_s: float = 1500.0
+    time_limit_s: float = TIME_LIMIT_S
 
     def __post_init__(self) -> None:
-        from uav_lerobot.scenes.catalog import load_scene
+        from uav_lerobot.scenes.catalog import scene_info
 
         try:
-            load_scene(self.scene)
+            info = scene_info(self.scene)
         except (ValueError, OSError) as err:
             raise RecorderError(f"scene {self.scene!r}: {err}") from err
         expert, mode = _canonical_expert(self.expert, self.mode)
         object.__setattr__(self, "expert", expert)
         object.__setattr__(self, "mode", mode)
-        object.__setattr__(self, "spawn", parse_spawn(self.spawn))
+        spawn = parse_spawn(self.spawn)
+        if isinstance(spawn, int) and not 0 <= spawn < info.n_evaluation_starts:
+            raise RecorderError(
+                f"spawn {spawn}: scene {self.scene!r} has evaluation starts "
+                f"0..{info.n_evaluation_starts - 1}"
+                if info.n_evaluation_starts
+                else f"spawn {spawn}: scene {self.scene!r} has no evaluation starts"
+            )
+        object.__setattr__(self, "spawn", spawn)
         if self.episodes < 0:
             raise RecorderError(f"episodes must be >= 0, got {self.episodes}")
         if self.controller not in ("ideal", "quadrotor"):
@@ -217,6 +230,8 @@ def entries_from_config(cfg: RecordConfig) -> tuple[RecipeEntry, ...]:
     """The entries a run records: the recipe's, or one from ``--scene/--expert/...``."""
     if cfg.recipe:
         return load_recipe(cfg.recipe).entries
+    if cfg.episodes < 1:
+        raise RecorderError(f"--episodes must be >= 1, got {cfg.episodes}")
     return (
         RecipeEntry(
             scene=cfg.scene,
@@ -238,7 +253,7 @@ def _entry_key(rec: dict[str, Any]) -> tuple[Any, ...]:
         rec.get("mode"),
         rec.get("controller"),
         rec.get("learner"),
-        rec.get("learner_shield", False),
+        rec.get("shield"),
     )
 
 
@@ -258,28 +273,30 @@ def _seeds(entry: RecipeEntry, recorded: set[int]) -> Iterator[int]:
 
 @dataclass(frozen=True)
 class Learner:
-    """DAgger: the checkpoint that flies while the expert labels, the expert's share, and
-    whether the checkpoint flies through the footprint shield."""
+    """DAgger: the checkpoint that flies while the expert labels, and the expert's share."""
 
     path: str
     beta: float = 0.0
-    shield: bool = False
 
     def __post_init__(self) -> None:
+        from uav_lerobot.evaluation.checkpoint import read_checkpoint_config, verify_weights
+
         if not 0.0 <= self.beta <= 1.0:
             raise RecorderError(f"beta must be in [0, 1], got {self.beta}")
-
-    def load(self) -> Pilot:
-        """The checkpoint as a pilot, shielded if asked (``RecorderError`` when it cannot be
-        loaded)."""
-        from uav_lerobot.evaluation.checkpoint import load_checkpoint_pilot
-        from uav_lerobot.experts.shield import ShieldedPilot
-
-        try:
-            pilot = load_checkpoint_pilot(self.path)
+        try:  # before a dataset is created for it
+            read_checkpoint_config(self.path)
+            verify_weights(self.path)
         except (OSError, ValueError) as err:
             raise RecorderError(f"learner {self.path}: {err}") from err
-        return ShieldedPilot(pilot) if self.shield else pilot
+
+    def load(self) -> Pilot:
+        """The checkpoint as a pilot (``RecorderError`` when it cannot be loaded)."""
+        from uav_lerobot.evaluation.checkpoint import load_checkpoint_pilot
+
+        try:
+            return load_checkpoint_pilot(self.path)
+        except (OSError, ValueError) as err:
+            raise RecorderError(f"learner {self.path}: {err}") from err
 
 
 def record_entries(
@@ -288,15 +305,18 @@ def record_entries(
     task: str = DEFAULT_TASK,
     progress: bool = True,
     learner: Learner | None = None,
+    shield: ShieldConfig | None = None,
 ) -> list[EpisodeOutcome]:
     """Record every entry into ``recorder``'s dataset; stops early when a pilot quits.
 
     Seeded entries skip seeds the dataset already holds for the same scene, expert, mode and
     controller (and learner), and count them towards ``episodes``, so a rerun completes an
     interrupted one. With ``learner``, its checkpoint flies and each entry's (scripted) expert
-    labels the states (DAgger).
+    labels the states (DAgger). With ``shield`` on, every flown action passes it (recorded in
+    each episode's provenance).
     """
     from uav_lerobot.envs.explore_env import ExploreEnv
+    from uav_lerobot.experts.shield_wrapper import shielded
 
     if learner is not None and any(e.expert in TELEOP_EXPERTS for e in entries):
         raise RecorderError("DAgger (--learner-path) needs a scripted expert to label states")
@@ -314,8 +334,8 @@ def record_entries(
         }
         if learner is not None:
             prov |= {"learner": learner.path, "beta": learner.beta}
-            if learner.shield:
-                prov["learner_shield"] = True
+        if shield is not None and shield.on:
+            prov["shield"] = asdict(shield)
         recorded = {
             int(r["seed"])
             for r in recorder.provenance.values()
@@ -330,13 +350,14 @@ def record_entries(
             logger.info("%s: %d of %d episodes already recorded", entry.scene, done, entry.episodes)
         if done >= entry.episodes:
             continue
-        env = ExploreEnv(
+        base = ExploreEnv(
             scene=entry.scene,
             observations="all",
             controller=entry.controller,
             spawn=entry.spawn,
             time_limit_s=entry.time_limit_s,
         )
+        env = base if shield is None else shielded(base, shield)
         teleop = entry.expert in TELEOP_EXPERTS
         pilot = make_pilot(entry.expert, entry.mode) if teleop else None
         seeds = _seeds(entry, recorded)
@@ -376,15 +397,13 @@ def record_entries(
 def run(cfg: RecordConfig) -> list[EpisodeOutcome]:
     """Record what ``cfg`` asks for (see :class:`RecordConfig`)."""
     entries = entries_from_config(cfg)
+    if cfg.beta and not cfg.learner_path:
+        raise RecorderError("--beta applies to DAgger only: give --learner-path too")
+    learner = Learner(cfg.learner_path, cfg.beta) if cfg.learner_path else None
+    if learner is not None and any(e.expert in TELEOP_EXPERTS for e in entries):
+        raise RecorderError("DAgger (--learner-path) needs a scripted expert to label states")
     with DatasetRecorder(cfg.repo_id, cfg.root, resume=cfg.resume) as recorder:
-        if (cfg.beta or cfg.learner_shield) and not cfg.learner_path:
-            raise RecorderError(
-                "--beta and --learner-shield apply to DAgger only: give --learner-path too"
-            )
-        learner = (
-            Learner(cfg.learner_path, cfg.beta, cfg.learner_shield) if cfg.learner_path else None
-        )
-        outcomes = record_entries(entries, recorder, cfg.task, cfg.progress, learner)
+        outcomes = record_entries(entries, recorder, cfg.task, cfg.progress, learner, cfg.shield)
         logger.info(
             "%s: %d episodes saved in this run, %d in the dataset at %s",
             cfg.repo_id,
@@ -399,7 +418,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``uav-record``; returns the exit status (130 after Ctrl-C)."""
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     logging.getLogger("lerobot").setLevel(logging.WARNING)  # codec probing chatter
-    cfg = parse_config(RecordConfig, sys.argv[1:] if argv is None else argv, prog="uav-record")
+    try:
+        cfg = parse_config(RecordConfig, sys.argv[1:] if argv is None else argv, prog="uav-record")
+    except SystemExit as done:  # a bad flag (reported) or --help
+        return int(done.code or 0)
     try:
         run(cfg)
     except RecorderError as err:

@@ -30,6 +30,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import gymnasium as gym
 import numpy as np
 from tqdm import tqdm
 
@@ -372,7 +373,7 @@ class EpisodeOutcome:
 
 
 def record_episode(
-    env: ExploreEnv,
+    env: ExploreEnv | gym.Wrapper,
     pilot: Pilot,
     recorder: DatasetRecorder,
     seed: int,
@@ -380,25 +381,28 @@ def record_episode(
     task: str = DEFAULT_TASK,
     progress: bool = True,
 ) -> EpisodeOutcome:
-    """Fly one episode with ``pilot`` on ``env`` (``observations="all"``) and record it.
+    """Fly one episode with ``pilot`` on ``env`` (an ``ExploreEnv(observations="all")``, or
+    that env inside wrappers such as the footprint shield's) and record it.
 
     The env is reset with ``seed``; ``provenance`` (scene, expert, mode, controller,
     augmentation...) is completed with the seed and the spawn pose, written into the task
     string and the sidecar. The recorded action is the pilot's ``label`` when it has one (a
-    DAgger pilot flies one policy and labels with the expert), else the flown action. The
+    DAgger pilot flies one policy and labels with the expert), else the flown action (after
+    the shield, when ``env`` has one: its ``info["executed_action"]``). The
     pilot's SAVE keeps the episode, DISCARD drops it, QUIT drops it (the caller stops); an
     episode that terminates or is truncated is saved. Real-time pilots are paced to the env's
     policy rate (4 Hz).
     """
-    if set(env.observation_keys) != set(ALL_KEYS):
+    base = env.unwrapped
+    if not isinstance(base, ExploreEnv) or set(base.observation_keys) != set(ALL_KEYS):
         raise ValueError("recording needs every observation: ExploreEnv(observations='all')")
     obs, info = env.reset(seed=seed)
-    pilot.reset(env)
+    pilot.reset(base)
     x, y, z, yaw = (round(float(v), 4) for v in info["pose"])
     prov = {**provenance, "seed": seed, "spawn": [x, y, z, yaw], "scene": info["scene"]}
     episode_task = provenance_task(task, prov)
-    dt = env.clock.policy_dt
-    max_steps = int(round(env.time_limit_s / dt))
+    dt = base.clock.policy_dt
+    max_steps = int(round(base.time_limit_s / dt))
     bar = tqdm(
         total=max_steps,
         desc=f"episode {recorder.num_episodes} {info['scene']} seed={seed}",
@@ -411,10 +415,11 @@ def record_episode(
     try:
         while not end:
             tick = time.monotonic()
-            action = np.asarray(pilot.act(env, obs), dtype=np.float32)
-            label = getattr(pilot, "label", None)  # DAgger: the expert's action, not the flown
-            recorded = action if label is None else np.asarray(label, dtype=np.float32)
+            action = np.asarray(pilot.act(base, obs), dtype=np.float32)
             next_obs, reward, terminated, truncated, next_info = env.step(action)
+            label = getattr(pilot, "label", None)  # DAgger: the expert's action, not the flown
+            flown = next_info.get("executed_action", action)
+            recorded = np.asarray(flown if label is None else label, dtype=np.float32)
             control = pilot.control()
             steps += 1
             coverage = float(next_info["coverage"])

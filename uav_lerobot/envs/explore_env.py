@@ -30,11 +30,10 @@ from uav_lerobot.envs.observations import (
     observation_space,
     resolve_observation_keys,
 )
+from uav_lerobot.envs.registration import TIME_LIMIT_S
 from uav_lerobot.envs.render import TopDownRenderer
 from uav_lerobot.envs.rewards import RewardWeights, is_idle, reward_terms
 from uav_lerobot.envs.scene_runtime import SceneRuntime, scene_runtime_factory
-from uav_lerobot.experts.frontier import sensors
-from uav_lerobot.experts.shield import FootprintShield, ShieldConfig
 from uav_lerobot.sim.spec import DEFAULT_CAMERA, DEFAULT_CLOCK, DroneSpec
 
 SpawnSpec = str | int | tuple[float, float, float]
@@ -66,23 +65,12 @@ class ExploreEnv(gym.Env):
         controller: ``"ideal"`` (kinematic, the thesis's) or ``"quadrotor"`` (dynamic).
         spawn: ``"train"`` (random room, random yaw), an evaluation start index, or ``(x, y, yaw)``.
             ``reset(options={"spawn": ...})`` overrides it for one episode.
-        max_forward_speed, max_yaw_rate: action scaling (m/s, rad/s).
+        drone: the airframe and its action scaling (max speeds); default the 3DR Iris at 1 m/s
+            and 1 rad/s.
         reward_weights: the reward's weights (thesis defaults).
-        time_limit_s: truncation time (s of sim time).
+        time_limit_s: truncation time (s of sim time; default
+            :data:`~uav_lerobot.envs.registration.TIME_LIMIT_S`).
         depth_noise_std: Gaussian noise (m) added to depth readings; 0 (off) by default.
-        shield_margin: run every action through the footprint shield
-            (:class:`~uav_lerobot.experts.shield.FootprintShield`) with this margin (m) before it
-            is flown; ``info`` then holds ``executed_action`` and ``shield_intervened``, and the
-            reward a ``shield`` term for how far the shield moved the action
-            (:mod:`~uav_lerobot.envs.rewards`). ``None`` (default): off. The same filter as
-            ``uav-eval --shield=true``, inside the env, so that training envs
-            (``uav-finetune --env.shield_margin``) fly through it too.
-        shield_turn_steps: the shield's ``turn_steps`` (an escape turn in place goes on for
-            up to this many steps until a straight move is accepted; 0, the default: one step).
-        shield_held_turn: the shield's ``held_turn`` (a vetoed action left turning no faster
-            than this counts as held, so the escape is tried; 0, the default: no turn at all).
-        shield_turn_room: the shield's ``turn_room`` (m: moves forward keep that much room to
-            turn in place, except on a clear straight passage; None, the default: off).
         render_mode: ``"rgb_array"`` for :meth:`render`.
         seed: seeds the env's random generator (like ``reset(seed=...)`` on the first reset).
     """
@@ -95,15 +83,10 @@ class ExploreEnv(gym.Env):
         observations: str | Sequence[str] = "O4",
         controller: str = "ideal",
         spawn: SpawnSpec = "train",
-        max_forward_speed: float = 1.0,
-        max_yaw_rate: float = 1.0,
+        drone: DroneSpec | None = None,
         reward_weights: RewardWeights | dict[str, float] | None = None,
-        time_limit_s: float = 1500.0,
+        time_limit_s: float = TIME_LIMIT_S,
         depth_noise_std: float = 0.0,
-        shield_margin: float | None = None,
-        shield_turn_steps: int = 0,
-        shield_held_turn: float = 0.0,
-        shield_turn_room: float | None = None,
         render_mode: str | None = None,
         seed: int | None = None,
     ) -> None:
@@ -118,29 +101,15 @@ class ExploreEnv(gym.Env):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         if depth_noise_std < 0:
             raise ValueError(f"depth_noise_std must be >= 0, got {depth_noise_std}")
-        if shield_margin is not None and shield_margin < 0:
-            raise ValueError(f"shield_margin must be >= 0 (or None: off), got {shield_margin}")
         self.observation_keys = resolve_observation_keys(observations)
         self.controller = controller
         self.spawn = spawn
-        self.drone = DroneSpec(max_forward_speed=max_forward_speed, max_yaw_rate=max_yaw_rate)
+        self.drone = drone or DroneSpec()
         if isinstance(reward_weights, dict):
             reward_weights = RewardWeights(**reward_weights)
         self.reward_weights = reward_weights or RewardWeights()
         self.time_limit_s = float(time_limit_s)
         self.depth_noise_std = float(depth_noise_std)
-        self.shield = (
-            None
-            if shield_margin is None
-            else FootprintShield(
-                ShieldConfig(
-                    margin=float(shield_margin),
-                    turn_steps=int(shield_turn_steps),
-                    held_turn=float(shield_held_turn),
-                    turn_room=None if shield_turn_room is None else float(shield_turn_room),
-                )
-            )
-        )
         self.render_mode = render_mode
         self.clock = DEFAULT_CLOCK
         self.camera_spec = DEFAULT_CAMERA
@@ -288,8 +257,6 @@ class ExploreEnv(gym.Env):
         x, y, yaw = self._resolve_spawn(options.get("spawn", self.spawn))
         rt.world.reset(x, y, yaw)
         rt.grid.reset()
-        if self.shield is not None:
-            self.shield.reset()
         room = rt.room_index(x, y)
         self._episode = EpisodeState(current_room=room, rooms_seen={room} if room >= 0 else set())
         self._trajectory = [(x, y)]
@@ -302,21 +269,10 @@ class ExploreEnv(gym.Env):
     def step(
         self, action: np.ndarray
     ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
-        """Fly one policy step (through the shield, when on), sense, update the map, score it."""
+        """Fly one policy step, sense, update the map, score it."""
         rt = self.runtime
         forward = min(max(float(action[0]), 0.0), 1.0)
         yaw_rate = min(max(float(action[1]), -1.0), 1.0)
-        shield_info: dict[str, Any] = {}
-        shield_change = None
-        if self.shield is not None:
-            wanted = np.array([forward, yaw_rate], np.float32)
-            executed = self.shield.filter(sensors(self), wanted)
-            forward, yaw_rate = float(executed[0]), float(executed[1])
-            shield_change = float(np.abs(wanted - executed).sum())
-            shield_info = {
-                "executed_action": executed,
-                "shield_intervened": shield_change > 0.0,
-            }
         collided = rt.world.step(forward, yaw_rate)
         ep = self._episode
         ep.steps += 1
@@ -338,12 +294,11 @@ class ExploreEnv(gym.Env):
             coverage,
             new_room,
             is_idle(forward, yaw_rate, w.idle_threshold),
-            shield_change,
         )
         reward = float(sum(terms.values()))
         terminated = collided or coverage >= w.success_coverage
         truncated = (not terminated) and ep.steps * self.clock.policy_dt >= self.time_limit_s - 1e-9
-        info = self._info(terms) | shield_info
+        info = self._info(terms)
         return self._observation(), reward, terminated, truncated, info
 
     def render(self) -> np.ndarray | None:

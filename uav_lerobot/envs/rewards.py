@@ -6,10 +6,8 @@
 ``new_cells`` counts explorable cells observed for the first time this step; ``idle`` means both
 normalised actions are below 0.1 in magnitude.
 
-With the footprint shield on (``ExploreEnv(shield_margin=...)``) a sixth term, not the thesis's,
-charges ``0.5 x |a - a_shield|_1``: how far the shield had to move the policy's action. Without
-it the shield makes pushing into a wall free, and a fine-tuned actor learns to do just that
-(docs/sac.md).
+The footprint shield's term, for envs flown through it, is the shield wrapper's
+(:mod:`uav_lerobot.experts.shield_wrapper`).
 """
 
 from __future__ import annotations
@@ -26,7 +24,6 @@ class RewardWeights:
     success: float = 150.0
     new_room: float = 10.0
     idle: float = 0.01
-    shield: float = 0.5  # per unit of L1 change the shield made to the action (shield on only)
     idle_threshold: float = 0.1
     success_coverage: float = 0.8
 
@@ -43,17 +40,12 @@ def reward_terms(
     coverage: float,
     new_room: bool,
     idle: bool,
-    shield_change: float | None = None,
 ) -> dict[str, float]:
-    """Each weighted term of the reward; their sum is the step reward. ``shield_change``
-    (``|a - a_shield|_1``, ``None`` when the env has no shield) adds the ``shield`` term."""
-    terms = {
+    """Each weighted term of the reward; their sum is the step reward."""
+    return {
         "new_cells": weights.new_cell * new_cells,
         "collision": -weights.collision * float(collided),
         "success": weights.success * float(coverage >= weights.success_coverage),
         "new_room": weights.new_room * float(new_room),
         "idle": -weights.idle * float(idle),
     }
-    if shield_change is not None:
-        terms["shield"] = -weights.shield * shield_change
-    return terms

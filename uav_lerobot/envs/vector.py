@@ -34,19 +34,23 @@ import os
 import time
 import traceback
 from collections import deque
-from collections.abc import Callable, Generator, Iterator
+from collections.abc import Callable, Generator, Iterator, Sequence
 from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from multiprocessing.shared_memory import SharedMemory
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from uav_lerobot.envs.explore_env import ExploreEnv
+
+#: A wrapper applied to every sub-env (picklable: a class or a ``functools.partial`` of one).
+Wrapper = Callable[[gym.Env], gym.Env]
 
 _SCALARS = (bool, int, float)
 # Thread pools that would oversubscribe the cores when every worker starts its own.
@@ -99,7 +103,7 @@ class StepTable:
     info_keys: tuple[str, ...]
 
     @classmethod
-    def probe(cls, env: ExploreEnv) -> StepTable:
+    def probe(cls, env: gym.Env) -> StepTable:
         """Derive the layout from one reset and one step of ``env`` (which is then reset again)."""
         _, reset_info = env.reset(seed=0)
         step_info = env.step(np.zeros(env.action_space.shape, env.action_space.dtype))[4]
@@ -142,15 +146,26 @@ class StepTable:
         return arrays, blocks
 
 
-def _copy_rng(source: ExploreEnv, target: ExploreEnv) -> None:
-    """Give ``target`` a generator in the exact state of ``source``'s (and its seed label)."""
+def make_env(env_kwargs: dict[str, Any], wrappers: Sequence[Wrapper] = ()) -> gym.Env:
+    """An :class:`ExploreEnv` of ``env_kwargs`` inside ``wrappers`` (the first innermost). A
+    wrapper that the spare resets must see defines ``reset_in_stages`` (the shield's does)."""
+    env: gym.Env = ExploreEnv(**env_kwargs)
+    for wrap in wrappers:
+        env = wrap(env)
+    return env
+
+
+def _copy_rng(source: gym.Env, target: gym.Env) -> None:
+    """Give ``target``'s env a generator in the exact state of ``source``'s (and its seed
+    label)."""
+    source, target = source.unwrapped, target.unwrapped
     rng = np.random.Generator(type(source.np_random.bit_generator)())
     rng.bit_generator.state = source.np_random.bit_generator.state
     target._np_random, target._np_random_seed = rng, source.np_random_seed
 
 
-def _call(env: ExploreEnv, name: str, args: tuple[Any, ...]) -> Any:
-    attribute = getattr(env, name)
+def _call(env: gym.Env, name: str, args: tuple[Any, ...]) -> Any:
+    attribute = env.get_wrapper_attr(name)
     return attribute(*args) if callable(attribute) else attribute
 
 
@@ -176,11 +191,14 @@ class EnvGroup:
         table: StepTable,
         arrays: dict[str, np.ndarray],
         prepare_resets: bool = False,
+        wrappers: Sequence[Wrapper] = (),
     ):
         self.indices = indices
-        self.envs = [ExploreEnv(**env_kwargs) for _ in indices]
-        prepare_resets = prepare_resets and not any(e.step_draws_random for e in self.envs)
-        self.spares = [ExploreEnv(**env_kwargs) for _ in indices] if prepare_resets else None
+        self.envs = [make_env(env_kwargs, wrappers) for _ in indices]
+        prepare_resets = prepare_resets and not any(
+            e.unwrapped.step_draws_random for e in self.envs
+        )
+        self.spares = [make_env(env_kwargs, wrappers) for _ in indices] if prepare_resets else None
         self._ready: list[tuple[dict, dict] | None] = [None] * len(indices)
         self._pending: deque[int] = deque()
         self._preparing: tuple[int, Generator[None, None, tuple[dict, dict]]] | None = None
@@ -303,7 +321,7 @@ class EnvGroup:
         """Call method ``name`` on every env (and spare, which is then prepared again); an
         attribute that is not callable is returned as it is (gymnasium's ``call``)."""
         results = [_call(env, name, args) for env in self.envs]
-        if self.spares is not None and callable(getattr(self.envs[0], name)):
+        if self.spares is not None and callable(self.envs[0].get_wrapper_attr(name)):
             if self._preparing is not None:  # a spare halfway through its reset starts again
                 self._pending.appendleft(self._preparing[0])
                 self._preparing = None
@@ -347,6 +365,7 @@ def _worker(
     names: dict[str, str],
     num_envs: int,
     spin_s: float,
+    wrappers: Sequence[Wrapper],
 ) -> None:
     """Worker loop: step the envs ``indices`` when the counter moves, answer pipe commands."""
     arrays, blocks = table.allocate(num_envs, names)
@@ -355,7 +374,7 @@ def _worker(
     mine = control[1 + 3 * worker : 4 + 3 * worker]
     group: EnvGroup | None = None
     try:
-        group = EnvGroup(indices, env_kwargs, table, arrays, prepare_resets=True)
+        group = EnvGroup(indices, env_kwargs, table, arrays, True, wrappers)
         done = int(control[_SEQ])
         while True:
             while control[_SEQ] == done and group.prepare_stage():
@@ -429,6 +448,7 @@ class BatchedVectorEnv(VectorEnv):
     Args:
         num_envs: number of sub-envs.
         env_kwargs: keyword arguments of :class:`ExploreEnv`, shared by all sub-envs.
+        wrappers: applied to every sub-env, the first innermost (:func:`make_env`).
         num_workers: worker processes besides this one (default 1: this process steps half the
             envs and one worker the other half, i.e. both cores of a 2-core machine); 0 steps all
             envs in this process.
@@ -443,14 +463,16 @@ class BatchedVectorEnv(VectorEnv):
         env_kwargs: dict[str, Any] | None = None,
         num_workers: int = 1,
         spin_s: float = 0.002,
+        wrappers: Sequence[Wrapper] = (),
     ):
         if num_envs < 1:
             raise ValueError(f"num_envs must be >= 1, got {num_envs}")
         if num_workers < 0:
             raise ValueError(f"num_workers must be >= 0, got {num_workers}")
         self.env_kwargs = dict(env_kwargs or {})
+        self.wrappers = tuple(wrappers)
         self.num_envs = num_envs
-        probe = ExploreEnv(**self.env_kwargs)
+        probe = make_env(self.env_kwargs, self.wrappers)
         self.single_observation_space: spaces.Dict = probe.observation_space
         self.single_action_space = probe.action_space
         self.observation_space = batch_space(self.single_observation_space, num_envs)
@@ -465,7 +487,7 @@ class BatchedVectorEnv(VectorEnv):
         self._arrays, self._blocks = self._table.allocate(num_envs, shared=len(groups) > 1)
         # This process prepares spares only while it waits for the workers: with none, never.
         self._local = EnvGroup(
-            groups[0], self.env_kwargs, self._table, self._arrays, prepare_resets=len(groups) > 1
+            groups[0], self.env_kwargs, self._table, self._arrays, len(groups) > 1, self.wrappers
         )
         self._worker_groups = groups[1:]
         self._conns: list[Connection] = []
@@ -486,7 +508,17 @@ class BatchedVectorEnv(VectorEnv):
                 parent, child = ctx.Pipe()
                 proc = ctx.Process(
                     target=_worker,
-                    args=(child, w, group, self.env_kwargs, self._table, names, num_envs, spin_s),
+                    args=(
+                        child,
+                        w,
+                        group,
+                        self.env_kwargs,
+                        self._table,
+                        names,
+                        num_envs,
+                        spin_s,
+                        self.wrappers,
+                    ),
                     daemon=True,
                 )
                 proc.start()

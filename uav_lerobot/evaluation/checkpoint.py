@@ -31,6 +31,10 @@ if TYPE_CHECKING:
 
 #: Policy types ``uav-eval`` can drive (their observations are this project's env keys).
 SUPPORTED_POLICY_TYPES: tuple[str, ...] = ("uav_bc", "uav_sac")
+#: The weights file of a LeRobot ``pretrained_model/`` folder.
+WEIGHTS_FILE = "model.safetensors"
+#: The run configuration ``uav-finetune`` (and ``lerobot-train``) saves beside the weights.
+TRAIN_CONFIG_FILE = "train_config.json"
 OBS_PREFIX = "observation."
 _PREPROCESSOR_FILE = "policy_preprocessor.json"
 _PLUGIN_HINT = (
@@ -73,6 +77,22 @@ def read_checkpoint_config(path: str | Path) -> dict[str, Any]:
     return config
 
 
+def verify_weights(path: str | Path) -> None:
+    """Raise :class:`CheckpointError` when the checkpoint folder's ``model.safetensors`` is
+    there but cannot be read (truncated, or not a safetensors file); a missing one is left to
+    the loader, which names it."""
+    weights = Path(path) / WEIGHTS_FILE
+    if not weights.is_file():
+        return
+    from safetensors import SafetensorError, safe_open
+
+    try:
+        with safe_open(str(weights), framework="numpy"):
+            pass
+    except (SafetensorError, OSError) as e:
+        raise CheckpointError(f"{weights} is truncated or corrupt ({e})") from None
+
+
 def checkpoint_observations(config: Mapping[str, Any]) -> tuple[str, ...]:
     """The env observation keys a checkpoint needs: its config's ``observations`` set (``O4``,
     a key list...) or else the ``observation.<key>`` names of its ``input_features``."""
@@ -87,6 +107,35 @@ def checkpoint_observations(config: Mapping[str, Any]) -> tuple[str, ...]:
             f"(env keys: {', '.join(ALL_KEYS)}) and no 'observations' field"
         )
     return resolve_observation_keys(keys)
+
+
+def default_label(path: str | Path) -> str:
+    """The name a checkpoint is shown under: ``bc`` for a ``uav_bc``; for a ``uav_sac``, what
+    the ``train_config.json`` that ``uav-finetune`` writes beside it records: ``sac`` from
+    scratch, ``bc_sac`` fine-tuned from a ``uav_bc`` (or from a checkpoint it cannot read any
+    more), and a ``uav_sac`` started from another one takes that one's name. Without that file
+    (a checkpoint written by other tools), the type without its ``uav_`` prefix."""
+    path = Path(path)
+    for _ in range(8):  # a chain of fine-tunes, each from the one before
+        policy_type = read_checkpoint_config(path)["type"]
+        train_config = path / TRAIN_CONFIG_FILE
+        if policy_type != "uav_sac" or not train_config.is_file():
+            return policy_type.removeprefix("uav_")
+        try:
+            run = json.loads(train_config.read_text())
+        except json.JSONDecodeError as e:
+            raise CheckpointError(f"{train_config} is not valid JSON: {e}") from e
+        start = (run.get("policy") or {}).get("path")
+        if run.get("from_scratch") or not start:
+            return "sac"
+        start = Path(start)
+        try:
+            if read_checkpoint_config(start)["type"] != "uav_sac":
+                return "bc_sac"
+        except (OSError, ValueError):
+            return "bc_sac"
+        path = start
+    return "bc_sac"
 
 
 def checkpoint_summary(path: str | Path) -> tuple[str, tuple[str, ...]]:
@@ -187,6 +236,7 @@ def load_checkpoint_pilot(
     """
     path = Path(path)
     read_checkpoint_config(path)
+    verify_weights(path)
     from lerobot.configs.policies import PreTrainedConfig
     from lerobot.policies.factory import get_policy_class, make_pre_post_processors
     from lerobot.utils.import_utils import register_third_party_plugins

@@ -4,7 +4,7 @@ Examples::
 
     uav-eval --policy=frontier,random                       # 3 test scenes x 60 starts each
     uav-eval --policy.path=outputs/bc/pretrained_model --policy.path=outputs/sac/pretrained_model
-    uav-eval --policy=random --scenes=tiny --starts=2 --time-limit-s=30 --workers=1
+    uav-eval --policy=random --scene=tiny --starts=2 --time-limit-s=30 --workers=1
 
 Flags are draccus ones (``--a.b=v``); dashes and underscores are interchangeable in flag names,
 ``--policy=X`` is short for ``--policy.name=X``, and ``--policy.name`` / ``--policy.path`` may be
@@ -24,14 +24,19 @@ from uav_lerobot.evaluation.journal import JournalError
 from uav_lerobot.evaluation.pipeline import evaluate, write_outputs
 from uav_lerobot.evaluation.report import RESULTS_MD
 
-_JOINED = ("policy.name", "policy.path")
+_JOINED = ("policy.name", "policy.path", "label")
+#: What ``--help`` says of the section flags.
+SECTIONS = {
+    "policy": "built-in baselines, short for --policy.name (frontier, window_frontier, random)",
+}
 #: Exit status after Ctrl-C (partial results are still written).
 EXIT_INTERRUPTED = 130
 
 
 def normalize_argv(argv: Sequence[str]) -> list[str]:
     """Rewrite ``uav-eval`` arguments into draccus's: ``--a-b`` -> ``--a_b``, ``--policy=X`` ->
-    ``--policy.name=X``, and repeated ``--policy.name``/``--policy.path`` joined with commas."""
+    ``--policy.name=X``, ``--scenes`` -> ``--scene``, and repeated ``--policy.name`` /
+    ``--policy.path`` joined with commas."""
     out: list[str] = []
     joined: dict[str, list[str]] = {k: [] for k in _JOINED}
     args = list(argv)
@@ -49,6 +54,8 @@ def normalize_argv(argv: Sequence[str]) -> list[str]:
         name = name.replace("-", "_")
         if name == "policy":
             name = "policy.name"
+        if name == "scenes":
+            name = "scene"
         if name in joined and eq:
             joined[name].append(value)
         else:
@@ -60,7 +67,10 @@ def normalize_argv(argv: Sequence[str]) -> list[str]:
 def main(argv: Sequence[str] | None = None) -> int:
     """Parse the flags, run the evaluation, write the outputs; print the thesis-style table."""
     args = normalize_argv(sys.argv[1:] if argv is None else argv)
-    cfg = parse_config(EvalConfig, args, prog="uav-eval")
+    try:
+        cfg = parse_config(EvalConfig, args, prog="uav-eval", sections=SECTIONS)
+    except SystemExit as done:  # a bad flag (reported) or --help
+        return int(done.code or 0)
     try:
         plan = plan_evaluation(cfg)
     except (ValueError, FileNotFoundError) as e:

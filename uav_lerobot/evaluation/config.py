@@ -8,10 +8,11 @@ from pathlib import Path
 from typing import Any
 
 from uav_lerobot.cli_args import comma_list
+from uav_lerobot.envs.registration import TIME_LIMIT_S
 from uav_lerobot.evaluation.metrics import DEFAULT_COVERAGE_TIMES, report_times
 from uav_lerobot.evaluation.policies import PolicySpec, resolve_policies
 from uav_lerobot.evaluation.runner import EpisodeJob, RunSettings
-from uav_lerobot.experts.shield import ShieldConfig, shield_from_flags
+from uav_lerobot.experts.shield import ShieldConfig
 from uav_lerobot.scenes.catalog import TEST_SCENES, load_scene
 from uav_lerobot.scenes.spawns import evaluation_start_indices
 
@@ -35,17 +36,22 @@ class PolicyArgs:
 class EvalConfig:
     """Evaluate policies on the test floors with the thesis's protocol (15 positions x 4 yaws).
 
-    Example: uav-eval --policy=frontier,random --scenes=test_A,test_B,test_C --starts=60
+    Example: uav-eval --policy=frontier,random --scene=test_A,test_B,test_C --starts=60
     Flags may be spelled with dashes or underscores (--time-limit-s / --time_limit_s).
-    --policy=X is short for --policy.name=X (not a config file, despite the line above);
-    --policy.path may be repeated. Outputs: results.json/.csv/.md, episodes.csv,
-    coverage_by_scene.png and visitation/<policy>__<scene>.png, and episodes.journal, from
-    which --resume=true goes on after a cut-off run (see docs/evaluation.md).
+    --policy=X is short for --policy.name=X; --policy.path and --label may be repeated.
+    Outputs: results.json/.csv/.md, episodes.csv, coverage_by_scene.png and
+    visitation/<policy>__<scene>.png, and episodes.journal, from which --resume=true goes on
+    after a cut-off run (see docs/evaluation.md).
     """
 
     policy: PolicyArgs = field(default_factory=PolicyArgs)
-    # Comma-separated scenes (catalog names, gen:<seed> or floor-plan .yaml paths).
-    scenes: str = ",".join(TEST_SCENES)
+    # Names of the --policy.path checkpoints in results.json, tables and plots, comma-separated,
+    # one per checkpoint in order (default: bc, sac or bc_sac, from the checkpoint's config and
+    # the train_config.json beside it).
+    label: str | None = None
+    # Comma-separated scenes (catalog names, gen:<seed> or floor-plan .yaml paths); --scenes
+    # is the same flag.
+    scene: str = ",".join(TEST_SCENES)
     # Number of fixed evaluation starts per scene (default: all of them, 60 on the test floors);
     # fewer picks an evenly spread subset.
     starts: int | None = None
@@ -56,7 +62,7 @@ class EvalConfig:
     # Flight controller: ideal (kinematic, the thesis's) or quadrotor (dynamic).
     controller: str = "ideal"
     # Episode time limit (s of sim time).
-    time_limit_s: float = 1500.0
+    time_limit_s: float = TIME_LIMIT_S
     # Comma-separated times (s) at which the mean coverage is reported (those <= the limit).
     coverage_times: str = ",".join(f"{t:g}" for t in DEFAULT_COVERAGE_TIMES)
     # Worker processes (1: run in this process).
@@ -67,25 +73,9 @@ class EvalConfig:
     device: str = "cpu"
     # Frontier expert mode.
     frontier_mode: str = "standard"
-    # Fly every policy through the footprint shield, a safety filter on the drone's own map
-    # (uav_lerobot/experts/shield.py); labels get "+shield".
-    shield: bool = False
-    # The shield's margin (m): the closest gap it allows between the body and the mapped walls;
-    # a value other than the default adds it to the labels ("+shield_m0.1").
-    shield_margin: float = ShieldConfig.margin
-    # When the shield's escape turns the drone in place, keep turning for up to this many steps
-    # until a straight move is accepted (0: one step, the pilot decides again); labels get
-    # "_turn<steps>". Breaks the turn-back cycle in which stalled policies sit still.
-    shield_turn_steps: int = ShieldConfig.turn_steps
-    # A vetoed action that the shield leaves nearly still and turning no faster than this (a
-    # yaw-rate fraction) counts as held, so the escape is tried (0: no turn at all); labels
-    # get "_held<turn>". Frees a policy that pushes into a wall with a small turn.
-    shield_held_turn: float = ShieldConfig.held_turn
-    # Keep this much room (m) to turn in place: refuse moves forward that end with the body's
-    # bounding circle closer to the map, except on a clear straight passage such as a doorway;
-    # labels get "_room<m>" (unset: off; 0, the circle off the map, gives the README's best
-    # result). Keeps the drone out of poses that no action frees.
-    shield_turn_room: float | None = ShieldConfig.turn_room
+    # The footprint shield, a safety filter on the drone's own map that every policy flies
+    # through when --shield.margin is set (docs/shield.md); labels get "+shield...".
+    shield: ShieldConfig = field(default_factory=ShieldConfig)
     # Draw every checkpoint policy's action from its distribution (seeded per episode) instead
     # of taking the deterministic one; labels get "+sampled". The baselines are unchanged.
     sample_actions: bool = False
@@ -108,11 +98,13 @@ class EvalConfig:
 
 @dataclass(frozen=True)
 class EvalPlan:
-    """A validated configuration: policies, scenes, the start indices per scene and the jobs."""
+    """A validated configuration: policies, scenes (by name: a floor-plan file's ``name:``),
+    the start indices per scene and the jobs."""
 
     config: EvalConfig
     policies: tuple[PolicySpec, ...]
     scenes: tuple[str, ...]
+    scene_files: dict[str, str]  # scene name -> what --scene gave for it (a name or a path)
     starts: dict[str, tuple[int, ...]]
     coverage_times: tuple[float, ...]
     output_dir: Path
@@ -133,6 +125,7 @@ class EvalPlan:
         c = self.config
         return RunSettings(
             policies=self.policies,
+            scene_files=tuple(self.scene_files.items()),
             controller=c.controller,
             time_limit_s=c.time_limit_s,
             coverage_times=self.coverage_times,
@@ -181,18 +174,6 @@ def plan_evaluation(cfg: EvalConfig) -> EvalPlan:
             "--resume does not go with --record_repo_id (the episodes taken from the journal "
             "have no frames to record): record with a run that starts over"
         )
-    shield = shield_from_flags(
-        "", cfg.shield_margin, cfg.shield_turn_steps, cfg.shield_held_turn, cfg.shield_turn_room
-    )
-    shield_flags_given = {
-        "--shield_margin": cfg.shield_margin != ShieldConfig.margin,
-        "--shield_turn_steps": bool(cfg.shield_turn_steps),
-        "--shield_held_turn": bool(cfg.shield_held_turn),
-        "--shield_turn_room": cfg.shield_turn_room is not None,
-    }
-    for flag, given in shield_flags_given.items():
-        if given and not cfg.shield:
-            raise ValueError(f"{flag} applies to the shield: give --shield=true too")
     names = comma_list(cfg.policy.name)
     paths = comma_list(cfg.policy.path)
     policies = resolve_policies(
@@ -200,15 +181,21 @@ def plan_evaluation(cfg: EvalConfig) -> EvalPlan:
         paths,
         cfg.observations,
         cfg.frontier_mode,
-        shield=shield if cfg.shield else None,
+        shield=cfg.shield if cfg.shield.on else None,
         sample_actions=cfg.sample_actions,
+        labels=comma_list(cfg.label),
     )
-    scenes = tuple(dict.fromkeys(comma_list(cfg.scenes)))
-    if not scenes:
-        raise ValueError("--scenes is empty")
+    scene_files: dict[str, str] = {}
     starts = {}
-    for scene in scenes:
-        plan = load_scene(scene)
+    for given in dict.fromkeys(comma_list(cfg.scene)):
+        plan = load_scene(given)
+        scene = plan.name
+        if scene in scene_files:
+            raise ValueError(
+                f"--scene names {scene!r} twice ({scene_files[scene]} and {given}): each "
+                "scene needs its own name (a floor-plan file's name: field)"
+            )
+        scene_files[scene] = given
         if plan.evaluation_starts is None:
             raise ValueError(f"scene '{scene}' has no fixed evaluation starts")
         total = len(plan.evaluation_starts.poses())
@@ -216,6 +203,9 @@ def plan_evaluation(cfg: EvalConfig) -> EvalPlan:
         if not 1 <= n <= total:
             raise ValueError(f"--starts must be between 1 and {total} for scene '{scene}', got {n}")
         starts[scene] = tuple(evaluation_start_indices(total, n))
+    scenes = tuple(scene_files)
+    if not scenes:
+        raise ValueError("--scene is empty")
     output_dir = Path(cfg.output_dir or Path("outputs/eval") / time.strftime("%Y%m%d-%H%M%S"))
     record_root = None
     if cfg.record_repo_id is not None:
@@ -224,6 +214,7 @@ def plan_evaluation(cfg: EvalConfig) -> EvalPlan:
         config=cfg,
         policies=tuple(policies),
         scenes=scenes,
+        scene_files=scene_files,
         starts=starts,
         coverage_times=report_times(_times(cfg.coverage_times), cfg.time_limit_s),
         output_dir=output_dir,

@@ -147,7 +147,8 @@ def write_figures(result: EvaluationResult, output_dir: Path) -> list[Path]:
     for (policy, scene), vmap in result.visitation.items():
         title = f"{policy} on {scene}: average over {vmap.n_episodes} episodes"
         path = output_dir / VISITATION_DIR / visitation_filename(policy, scene)
-        write_png(visitation_figure(load_scene(scene), vmap, title), str(path))
+        plan = load_scene(result.plan.scene_files.get(scene, scene))
+        write_png(visitation_figure(plan, vmap, title), str(path))
         paths.append(path)
     return paths
 

@@ -15,9 +15,14 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from uav_lerobot.envs.observations import resolve_observation_keys
-from uav_lerobot.evaluation.checkpoint import checkpoint_summary, load_checkpoint_pilot
+from uav_lerobot.evaluation.checkpoint import (
+    checkpoint_summary,
+    default_label,
+    load_checkpoint_pilot,
+    verify_weights,
+)
 from uav_lerobot.experts.base import ScriptedPilot
-from uav_lerobot.experts.shield import FootprintShield, ShieldConfig, ShieldedPilot
+from uav_lerobot.experts.shield import GUARD_MARGIN, ShieldConfig
 
 if TYPE_CHECKING:
     from uav_lerobot.envs.explore_env import ExploreEnv
@@ -41,7 +46,7 @@ class PolicySpec:
     mode: str | None = None  # frontier expert mode
     path: str | None = None  # checkpoint directory
     policy_type: str | None = None  # checkpoint config.json "type"
-    shield: ShieldConfig | None = None  # actions through this footprint shield (experts.shield)
+    shield: ShieldConfig | None = None  # flown through this footprint shield (shield_wrapper)
     sample_actions: bool = False  # a checkpoint's actions drawn from its distribution
 
 
@@ -59,11 +64,12 @@ class RandomPilot(ScriptedPilot):
 
 
 def shield_label(shield: ShieldConfig) -> str:
-    """The label suffix of a policy flown through ``shield``: ``+shield``, or
-    ``+shield_m<margin>`` when the margin is not the default, then ``_turn<steps>`` when
+    """The label suffix of a policy flown through ``shield``: ``+shield`` at the
+    window-frontier pilot's own margin (:data:`~uav_lerobot.experts.shield.GUARD_MARGIN`),
+    else ``+shield_m<margin>``, then ``_turn<steps>`` when
     ``turn_steps`` is set, ``_held<turn>`` when ``held_turn`` is and ``_room<m>`` when
     ``turn_room`` is."""
-    default = shield.margin == ShieldConfig.margin
+    default = shield.margin == GUARD_MARGIN
     suffix = "+shield" if default else f"+shield_m{shield.margin:g}"
     if shield.turn_steps:
         suffix += f"_turn{shield.turn_steps}"
@@ -74,11 +80,6 @@ def shield_label(shield: ShieldConfig) -> str:
     return suffix
 
 
-def _checkpoint_label(path: Path, policy_type: str) -> str:
-    folder = path.parent if path.name == "pretrained_model" else path
-    return f"{policy_type}:{folder.name}"
-
-
 def resolve_policies(
     names: Sequence[str],
     paths: Sequence[str],
@@ -86,6 +87,7 @@ def resolve_policies(
     frontier_mode: str = "standard",
     shield: ShieldConfig | None = None,
     sample_actions: bool = False,
+    labels: Sequence[str] = (),
 ) -> list[PolicySpec]:
     """Specs for built-in baselines ``names`` then checkpoints ``paths``, with unique labels.
 
@@ -94,12 +96,19 @@ def resolve_policies(
     ``frontier_mode`` (labelled ``frontier_<mode>`` unless ``standard``). With ``shield`` every
     policy flies through that footprint shield, its label ending in :func:`shield_label`. With
     ``sample_actions`` checkpoints draw their actions from their distribution, labelled
-    ``+sampled`` (the baselines are unchanged). Raises
-    ``ValueError`` for unknown baselines or modes, unreadable checkpoints or unsupported policy
-    types, and when nothing is given.
+    ``+sampled`` (the baselines are unchanged). Checkpoint ``i`` is labelled ``labels[i]``,
+    else by :func:`~uav_lerobot.evaluation.checkpoint.default_label` (``bc``, ``sac``,
+    ``bc_sac``); a repeated label gets ``#2``, ``#3``... Raises ``ValueError`` for unknown
+    baselines or modes, unreadable checkpoints or unsupported policy types, more labels than
+    checkpoints, and when nothing is given.
     """
     if not names and not paths:
         raise ValueError("no policy given: use --policy=frontier,random and/or --policy.path=DIR")
+    if len(labels) > len(paths):
+        raise ValueError(
+            f"--label gives {len(labels)} names for {len(paths)} --policy.path checkpoint(s): "
+            "one per checkpoint, in order"
+        )
     unknown = [n for n in names if n not in BUILTIN_POLICIES]
     if unknown:
         raise ValueError(
@@ -121,10 +130,11 @@ def resolve_policies(
             specs.append(PolicySpec(label, name, keys, mode=frontier_mode))
         else:
             specs.append(PolicySpec(name, name, keys))
-    for raw in paths:
+    for i, raw in enumerate(paths):
         path = Path(raw)
         policy_type, ckpt_keys = checkpoint_summary(path)
-        label = _checkpoint_label(path, policy_type)
+        verify_weights(path)  # a truncated file fails the plan, not a worker mid-run
+        label = labels[i] if i < len(labels) else default_label(path)
         specs.append(
             PolicySpec(
                 name=f"{label}+sampled" if sample_actions else label,
@@ -149,20 +159,12 @@ def resolve_policies(
 
 
 def make_pilot_factory(spec: PolicySpec, device: str = "cpu") -> PilotFactory:
-    """A function ``seed -> Pilot`` giving a fresh (or freshly reset) pilot per episode,
-    wrapped in a :class:`~uav_lerobot.experts.shield.ShieldedPilot` when ``spec.shield``.
+    """A function ``seed -> Pilot`` giving a fresh (or freshly reset) pilot per episode (the
+    runner flies ``spec.shield`` around the env, not the pilot).
 
     Checkpoints are loaded once; each call re-seeds torch so sampling policies are
     reproducible per episode.
     """
-    factory = _bare_pilot_factory(spec, device)
-    shield = spec.shield
-    if shield is None:
-        return factory
-    return lambda seed: ShieldedPilot(factory(seed), FootprintShield(shield))
-
-
-def _bare_pilot_factory(spec: PolicySpec, device: str) -> PilotFactory:
     if spec.kind == "random":
         return RandomPilot
     if spec.kind == "frontier":

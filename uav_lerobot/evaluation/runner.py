@@ -21,10 +21,12 @@ from uav_lerobot.data.features import frame_from_step
 from uav_lerobot.data.provenance import provenance_task
 from uav_lerobot.data.recorder import DEFAULT_TASK
 from uav_lerobot.envs.explore_env import ExploreEnv
+from uav_lerobot.envs.registration import TIME_LIMIT_S
 from uav_lerobot.evaluation.metrics import EpisodeRecord, coverage_curve_stats, stalled_time
 from uav_lerobot.evaluation.policies import PilotFactory, PolicySpec, make_pilot_factory
 from uav_lerobot.evaluation.visitation import PackedMask, observed_mask, swept_mask
-from uav_lerobot.experts.shield import ShieldedPilot
+from uav_lerobot.experts.shield import ShieldConfig
+from uav_lerobot.experts.shield_wrapper import ShieldWrapper
 from uav_lerobot.mapping.grid import GridSpec
 from uav_lerobot.sim.spec import DEFAULT_DRONE
 
@@ -43,12 +45,19 @@ class RunSettings:
     """Everything a worker needs to run jobs (picklable)."""
 
     policies: tuple[PolicySpec, ...]
+    # (scene name, what to load it from: a catalog name or a floor-plan path); a scene missing
+    # here loads from its name.
+    scene_files: tuple[tuple[str, str], ...] = ()
     controller: str = "ideal"
-    time_limit_s: float = 1500.0
-    coverage_times: tuple[float, ...] = (1500.0,)
+    time_limit_s: float = TIME_LIMIT_S
+    coverage_times: tuple[float, ...] = (TIME_LIMIT_S,)
     seed: int = 0
     device: str = "cpu"
     record: bool = False  # keep every frame (envs then give all observation keys)
+
+    def scene_file(self, scene: str) -> str:
+        """What scene ``scene`` (a name) loads from."""
+        return dict(self.scene_files).get(scene, scene)
 
 
 @dataclass(frozen=True)
@@ -73,7 +82,8 @@ class EpisodeOutput:
 
 
 def episode_seed(base_seed: int, scene: str, start_index: int) -> int:
-    """The seed of the episode on ``scene`` from start ``start_index`` (any policy)."""
+    """The seed of the episode on the scene named ``scene`` (a floor-plan file's ``name:``,
+    wherever the file lies) from start ``start_index`` (any policy)."""
     return zlib.crc32(f"{base_seed}:{scene}:{start_index}".encode()) & 0x7FFFFFFF
 
 
@@ -92,35 +102,45 @@ def run_episode(
     seed: int,
     coverage_times: Sequence[float],
     provenance: dict[str, Any] | None = None,
+    shield: ShieldConfig | None = None,
+    scene_file: str | None = None,
 ) -> tuple[EpisodeRecord, list[tuple[float, float]], Recording | None]:
-    """Fly one episode from evaluation start ``start_index`` of ``scene`` to its end.
+    """Fly one episode from evaluation start ``start_index`` of ``scene`` to its end, through
+    the footprint ``shield`` when one is given (a fresh
+    :class:`~uav_lerobot.experts.shield_wrapper.ShieldWrapper` around ``env``, no penalty).
 
     Returns the episode's record, its trajectory (drone positions, one per step) and, when
     ``provenance`` is given (the env must give every observation key), its dataset frames
-    with the provenance completed by scene, seed and spawn pose.
+    (the flown actions) with the provenance completed by scene (what it loads from), seed and
+    spawn pose. ``scene`` is the scene's name in the record; ``scene_file`` what the env loads
+    it from, when that differs (a floor-plan path).
     """
-    obs, info = env.reset(seed=seed, options={"scene": scene, "spawn": start_index})
+    flown = env if shield is None else ShieldWrapper(env, shield)
+    options = {"scene": scene_file or scene, "spawn": start_index}
+    obs, info = flown.reset(seed=seed, options=options)
     start_pose = tuple(float(v) for v in env.runtime.evaluation_start(start_index))
     recording = None
     if provenance is not None:
         spawn = [round(float(v), 4) for v in info["pose"]]
-        prov = {**provenance, "scene": scene, "seed": seed, "spawn": spawn}
+        prov = {**provenance, "scene": options["scene"], "seed": seed, "spawn": spawn}
         recording = Recording([], prov)
         task = provenance_task(DEFAULT_TASK, prov)
     pilot = pilot_factory(seed)
     pilot.reset(env)
     coverages = [info["coverage"]]
     total_return = 0.0
+    interventions = 0
     done = False
     while not done:
         action = pilot.act(env, obs)
-        next_obs, reward, terminated, truncated, next_info = env.step(action)
+        next_obs, reward, terminated, truncated, next_info = flown.step(action)
         done = terminated or truncated
+        interventions += int(next_info.get("shield_intervened", False))
         if recording is not None:
             recording.frames.append(
                 frame_from_step(
                     obs,
-                    action,
+                    next_info.get("executed_action", action),
                     reward,
                     done=done,
                     success=bool(next_info["is_success"]),
@@ -152,7 +172,7 @@ def run_episode(
         termination=_termination(info),
         coverage_at=at,
         auc=auc,
-        shield_interventions=pilot.interventions if isinstance(pilot, ShieldedPilot) else None,
+        shield_interventions=None if shield is None else interventions,
         stalled_s=stalled_time(coverages, env.clock.policy_dt),
     )
     return record, list(env.trajectory), recording
@@ -171,7 +191,7 @@ class EpisodeWorker:
         env = self._envs.get((scene, keys))
         if env is None:
             env = ExploreEnv(
-                scene=scene,
+                scene=self.settings.scene_file(scene),
                 observations=observations,
                 controller=self.settings.controller,
                 time_limit_s=self.settings.time_limit_s,
@@ -209,6 +229,8 @@ class EpisodeWorker:
             seed,
             s.coverage_times,
             provenance,
+            spec.shield,
+            s.scene_file(job.scene),
         )
         grid = env.runtime.grid
         visited = swept_mask(grid.spec, trajectory, DEFAULT_DRONE.half_size[0])

@@ -3,7 +3,7 @@
 :class:`FootprintShield` is the frontier expert's :class:`~uav_lerobot.experts.following.
 FootprintGuard` run afresh on every step, on the drone's own occupancy grid (built from its
 depth observations, never the floor plan) and its pose. Unseen space counts as an obstacle
-except within the drone's bounding circle plus ``free_margin``, so by default the shield keeps
+except within the drone's bounding circle plus :data:`FREE_MARGIN`, so by default the shield keeps
 no memory between steps. An action whose next step would bring the body closer than ``margin``
 to a mapped wall is slowed, stripped of its turn or held; when that leaves the drone (nearly)
 still, the guard's escape move is taken instead.
@@ -21,84 +21,93 @@ stays clear up to such room within ``PASSAGE`` m: a doorway or gap the drone fli
 Without it the drone can creep, one vetoed-then-slowed step at a time, into a pose beside a
 doorway where no turn and no move forward is clear, and the action space has no reverse.
 
-The window-frontier pilot applies it to its own actions; :class:`ShieldedPilot` applies it to
-any other pilot's, e.g. a trained policy in ``uav-eval --shield=true`` (docs/evaluation.md);
-``ExploreEnv(shield_margin=...)`` applies it inside the env, to every action it is given (the
-training envs of ``uav-finetune --env.shield_margin``, docs/sac.md).
+The window-frontier pilot applies it to its own actions;
+:class:`~uav_lerobot.experts.shield_wrapper.ShieldWrapper` applies it to every action an env is
+given, the way every CLI that flies a policy does with ``--shield.margin`` (docs/shield.md).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from dataclasses import dataclass, fields
 
 import numpy as np
 
-from uav_lerobot.experts.base import EpisodeControl, Pilot
 from uav_lerobot.experts.following import ActionTest, FootprintGuard
-from uav_lerobot.experts.frontier import Sensors, sensors
-
-if TYPE_CHECKING:
-    from uav_lerobot.envs.explore_env import ExploreEnv
+from uav_lerobot.experts.frontier import Sensors
 
 #: How far (m) the way straight on is searched for room to turn (``ShieldConfig.turn_room``):
 #: enough to cross a 0.12 m wall from where a 0.9 m doorway starts to cramp the body.
 PASSAGE = 1.5
 _PASSAGE_STEP = 0.05  # m between the poses checked along it
+#: The window-frontier pilot's own margin (m); a shield at it is labelled ``+shield``.
+GUARD_MARGIN = 0.01
+ESCAPE_HORIZON = 4  # steps an escape move is scored over when the guard holds still
+FREE_MARGIN = 0.2  # m: unseen space within the bounding circle + this counts as free
+CREEP = 0.05  # a filtered action slower than this (and turning no faster than held_turn) is held
 
 
 @dataclass(frozen=True)
 class ShieldConfig:
-    """Parameters of :class:`FootprintShield` (metres, steps)."""
+    """The footprint shield's flags (``--shield.margin`` and the rest; off unless ``margin``)."""
 
-    margin: float = 0.01  # closest allowed (conservative) gap between the body and the map
-    escape_horizon: int = 4  # steps an escape move is scored over when the guard holds still
-    free_margin: float = 0.2  # unseen space within the bounding circle + this counts as free
-    creep: float = 0.05  # a filtered action slower than this, without a turn, counts as held
-    # ... and with a turn no faster than this (a yaw-rate fraction; 0: only no turn at all).
-    # A policy that pushes into a wall with a small turn is otherwise never given the escape.
-    held_turn: float = 0.0
-    # When the escape is a turn in place, keep turning that way for up to this many steps,
-    # until a straight move forward is accepted, instead of handing back to the pilot after one
-    # step (0: memoryless). Breaks the two-step cycle in which a policy turns back into the
-    # corner the escape just turned it out of (docs/evaluation.md).
+    # Fly every action through the footprint shield, keeping at least this gap (m) between the
+    # body and the walls the drone has mapped (unset: no shield). 0.1 is the best recipe's.
+    margin: float | None = None
+    # When the shield's escape turns the drone in place, keep turning for up to this many steps
+    # until a straight move is accepted (0: one step, the pilot decides again). Breaks the
+    # turn-back cycle in which a policy turns into the corner the escape just left.
     turn_steps: int = 0
-    # Keep room to turn in place: refuse moves forward that end with the body's bounding
-    # circle closer than this (m) to the map (or than now), except on a clear straight
-    # passage to such room (module docstring; None: off).
+    # A vetoed action that the shield leaves nearly still and turning no faster than this (a
+    # yaw-rate fraction in [0, 1)) counts as held, so the escape is tried (0: no turn at all).
+    held_turn: float = 0.0
+    # Keep this much room (m) to turn in place: refuse moves forward that end with the body's
+    # bounding circle closer to the map, except on a clear straight passage such as a
+    # doorway (unset: off).
     turn_room: float | None = None
 
     def __post_init__(self) -> None:
-        if self.margin < 0:
-            raise ValueError(f"margin must be >= 0, got {self.margin}")
+        if self.margin is not None and not self.margin >= 0:
+            raise ValueError(f"--shield.margin must be >= 0 m, got {self.margin}")
         if self.turn_steps < 0:
-            raise ValueError(f"turn_steps must be >= 0, got {self.turn_steps}")
+            raise ValueError(f"--shield.turn_steps must be >= 0, got {self.turn_steps}")
         if not 0.0 <= self.held_turn < 1.0:
-            raise ValueError(f"held_turn must be in [0, 1), got {self.held_turn}")
-        if self.turn_room is not None and self.turn_room < 0:
-            raise ValueError(f"turn_room must be >= 0, got {self.turn_room}")
+            raise ValueError(f"--shield.held_turn must be in [0, 1), got {self.held_turn}")
+        if self.turn_room is not None and not self.turn_room >= 0:
+            raise ValueError(f"--shield.turn_room must be >= 0 m, got {self.turn_room}")
+        if self.margin is None and (self.turn_steps, self.held_turn, self.turn_room) != (
+            0,
+            0.0,
+            None,
+        ):
+            raise ValueError(
+                "--shield.turn_steps, --shield.held_turn and --shield.turn_room apply to the "
+                "shield: give --shield.margin too"
+            )
 
+    @property
+    def on(self) -> bool:
+        """Whether the shield flies (``margin`` is set)."""
+        return self.margin is not None
 
-def shield_from_flags(
-    prefix: str, margin: float, turn_steps: int, held_turn: float, turn_room: float | None = None
-) -> ShieldConfig:
-    """The :class:`ShieldConfig` of a CLI's ``--<prefix>shield_margin``,
-    ``--<prefix>shield_turn_steps``, ``--<prefix>shield_held_turn`` and
-    ``--<prefix>shield_turn_room``; a bad value raises ``ValueError`` naming its flag."""
-    try:
-        return ShieldConfig(
-            margin=margin, turn_steps=turn_steps, held_turn=held_turn, turn_room=turn_room
-        )
-    except ValueError as e:
-        raise ValueError(f"--{prefix}shield_{e}") from None
+    def flags(self) -> list[str]:
+        """The ``--shield.*`` flags that give this configuration to a CLI (none when off)."""
+        default = ShieldConfig()
+        return [
+            f"--shield.{f.name}={getattr(self, f.name)!r}"
+            for f in fields(self)
+            if getattr(self, f.name) != getattr(default, f.name)
+        ]
 
 
 class FootprintShield:
     """The footprint guard with no memory between steps (module docstring)."""
 
-    def __init__(self, config: ShieldConfig | None = None) -> None:
-        self.config = config or ShieldConfig()
+    def __init__(self, config: ShieldConfig) -> None:
+        if config.margin is None:
+            raise ValueError("a FootprintShield needs ShieldConfig.margin")
+        self.config = config
+        self.margin = config.margin
         self._guard: FootprintGuard | None = None
         self._turn = 0.0  # yaw rate of the escape turn in progress
         self._turns_left = 0  # steps it may still go on (only with turn_steps)
@@ -111,7 +120,7 @@ class FootprintShield:
         """``action`` ``(forward, yaw rate)`` if its next step keeps the body ``margin`` from
         the mapped walls, else the guard's slower or straighter fallback; when the guard leaves
         the drone (nearly) still, turning no faster than ``held_turn``, its escape move, scored
-        over ``escape_horizon`` steps, or half as many, down to one, when no move stays clear
+        over :data:`ESCAPE_HORIZON` steps, or half as many, down to one, when no move stays clear
         that long. With ``turn_steps``, an escape that turns in place goes on for up to that
         many steps, whatever the pilot asks, until a straight move forward is accepted or the
         turn would touch something. With ``turn_room``, every move forward taken (the pilot's,
@@ -120,7 +129,7 @@ class FootprintShield:
         guard = self._guard_for(s)
         x, y, _ = s.pose
         guard.known_free[:] = False
-        guard.mark_free(x, y, s.drone.circumradius + cfg.free_margin)
+        guard.mark_free(x, y, s.drone.circumradius + FREE_MARGIN)
         allowed = (
             None if cfg.turn_room is None else self._keeps_room_to_turn(guard, s, cfg.turn_room)
         )
@@ -131,8 +140,8 @@ class FootprintShield:
         wanted = (float(action[0]), float(action[1]))
         safe = guard.filter(s.states, s.pose, wanted, allowed)
         # vetoed, and left (nearly) still
-        if safe != wanted and abs(safe[1]) <= cfg.held_turn and safe[0] < cfg.creep:
-            move = guard.escape(s.states, s.pose, cfg.escape_horizon, True, allowed)
+        if safe != wanted and abs(safe[1]) <= cfg.held_turn and safe[0] < CREEP:
+            move = guard.escape(s.states, s.pose, ESCAPE_HORIZON, True, allowed)
             safe = safe if move is None else move
             if move is not None and move[0] == 0.0 and cfg.turn_steps > 0:
                 self._turn, self._turns_left = move[1], cfg.turn_steps - 1
@@ -193,47 +202,9 @@ class FootprintShield:
             self._guard = FootprintGuard(
                 s.spec,
                 (hx, hy),
-                self.config.margin,
+                self.margin,
                 s.dt,
                 s.drone.max_forward_speed,
                 s.drone.max_yaw_rate,
             )
         return self._guard
-
-
-class ShieldedPilot:
-    """Any :class:`~uav_lerobot.experts.base.Pilot` with its actions through a
-    :class:`FootprintShield`; everything else is the wrapped pilot's."""
-
-    def __init__(self, pilot: Pilot, shield: FootprintShield | None = None) -> None:
-        self.pilot = pilot
-        self.shield = shield or FootprintShield()
-        self.kind = pilot.kind
-        self.realtime = pilot.realtime
-        #: Steps whose action the shield changed in the current episode.
-        self.interventions = 0
-
-    def wait_for_start(self) -> bool:
-        """The wrapped pilot's."""
-        return self.pilot.wait_for_start()
-
-    def reset(self, env: ExploreEnv) -> None:
-        """Reset the wrapped pilot, the shield and the intervention count."""
-        self.interventions = 0
-        self.shield.reset()
-        self.pilot.reset(env)
-
-    def act(self, env: ExploreEnv, obs: dict[str, np.ndarray]) -> np.ndarray:
-        """The wrapped pilot's action, filtered by the shield."""
-        wanted = np.asarray(self.pilot.act(env, obs), dtype=np.float32)
-        safe = self.shield.filter(sensors(env), wanted)
-        self.interventions += int(not np.array_equal(safe, wanted))
-        return safe
-
-    def control(self) -> EpisodeControl:
-        """The wrapped pilot's."""
-        return self.pilot.control()
-
-    def close(self) -> None:
-        """Close the wrapped pilot."""
-        self.pilot.close()

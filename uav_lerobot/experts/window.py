@@ -50,7 +50,7 @@ from uav_lerobot.experts.planning import (
     viewpoints,
     wavefront,
 )
-from uav_lerobot.experts.shield import FootprintShield, ShieldConfig
+from uav_lerobot.experts.shield import GUARD_MARGIN, FootprintShield, ShieldConfig
 from uav_lerobot.mapping.cells import CellState, MapClass
 
 if TYPE_CHECKING:
@@ -83,7 +83,8 @@ class WindowPilotConfig:
     lane_margin: float = 0.03  # depth-line speed cap, as the frontier expert's
     stop_margin: float = 0.10
     reaction_time: float = 0.8
-    shield: ShieldConfig = field(default_factory=ShieldConfig)  # the footprint guard (step 4)
+    # the footprint guard (step 4)
+    shield: ShieldConfig = field(default_factory=lambda: ShieldConfig(margin=GUARD_MARGIN))
 
 
 def frontier_cells(states: np.ndarray, unseeable: np.ndarray, min_cluster: int = 3) -> np.ndarray:

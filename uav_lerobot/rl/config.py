@@ -18,8 +18,9 @@ from pathlib import Path
 
 from uav_lerobot.cli_args import comma_list
 from uav_lerobot.envs.observations import OBSERVATION_SETS
-from uav_lerobot.envs.rewards import RewardWeights
-from uav_lerobot.experts.shield import ShieldConfig, shield_from_flags
+from uav_lerobot.envs.registration import TIME_LIMIT_S
+from uav_lerobot.experts.shield import ShieldConfig
+from uav_lerobot.experts.shield_wrapper import SHIELD_PENALTY
 
 FINETUNE_LR, FINETUNE_TEMPERATURE = 1e-5, 0.01
 SCRATCH_LR, SCRATCH_TEMPERATURE = 3e-4, 0.2
@@ -44,24 +45,10 @@ class EnvSection:
     # ideal | quadrotor
     controller: str = "ideal"
     # Episode time limit (s of sim time).
-    time_limit_s: float = 1500.0
-    # Fly every action through the footprint shield with this margin (m), in training and in
-    # the periodic evaluation; the buffer stores the policy's action, so the shield is part of
-    # the env the policy learns in (unset: off). Evaluate with uav-eval --shield=true
-    # --shield-margin=<the same>.
-    shield_margin: float | None = None
+    time_limit_s: float = TIME_LIMIT_S
     # Reward weight of the shield term: minus this times how far (L1) the shield moved the
-    # policy's action (envs/rewards.py; only with --env.shield_margin).
-    shield_weight: float = RewardWeights.shield
-    # The shield's turn_steps: an escape that turns in place goes on for up to this many steps
-    # until a straight move is accepted (0: one step; only with --env.shield_margin).
-    shield_turn_steps: int = 0
-    # The shield's held_turn: a vetoed action left turning no faster than this counts as held,
-    # so the escape is tried (0: no turn at all; only with --env.shield_margin).
-    shield_held_turn: float = 0.0
-    # The shield's turn_room (m): moves forward keep that much room to turn in place, except
-    # on a clear straight passage such as a doorway (unset: off; only with --env.shield_margin).
-    shield_turn_room: float | None = None
+    # policy's action (experts/shield_wrapper.py; only with --shield.margin).
+    shield_weight: float = SHIELD_PENALTY
     # Parallel envs of the batched vector env.
     num_envs: int = 8
     # Worker processes besides this one (1 uses both cores of a 2-core machine).
@@ -96,12 +83,12 @@ class EvalSection:
     # Held-out scene (not a training scene, not a test scene by default); comma-separated
     # for several, each flown from the same starts.
     scene: str = "gen:101"
-    # Evaluation starts used per scene (0..n-1).
+    # Evaluation starts flown per scene: the same evenly spread ones as uav-eval --starts=N.
     starts: int = 4
     # Evaluate every this many env steps (0: never).
     freq: int = 50_000
     # Time limit of evaluation episodes (s).
-    time_limit_s: float = 1500.0
+    time_limit_s: float = TIME_LIMIT_S
 
 
 @dataclass
@@ -119,6 +106,10 @@ class FinetuneConfig:
     env: EnvSection = field(default_factory=EnvSection)
     offline: OfflineSection = field(default_factory=OfflineSection)
     eval: EvalSection = field(default_factory=EvalSection)
+    # The footprint shield, in training and in the periodic evaluation; the buffer stores the
+    # policy's action, so the shield is part of the env the policy learns in. Evaluate with
+    # the same --shield.* flags.
+    shield: ShieldConfig = field(default_factory=ShieldConfig)
     # Train a new uav_sac policy instead of loading --policy.path.
     from_scratch: bool = False
     # Observation set of a new policy (from scratch); a checkpoint brings its own.
@@ -208,25 +199,8 @@ class FinetuneConfig:
             raise ValueError(
                 "--prefill, --updates_per_step and --critic_warmup_updates must be >= 0"
             )
-        margin = self.env.shield_margin
-        shield_from_flags(
-            "env.",
-            ShieldConfig.margin if margin is None else margin,
-            self.env.shield_turn_steps,
-            self.env.shield_held_turn,
-            self.env.shield_turn_room,
-        )
-        if self.env.shield_weight < 0:
+        if not self.env.shield_weight >= 0:
             raise ValueError(f"--env.shield_weight must be >= 0, got {self.env.shield_weight}")
-        if self.env.shield_margin is None and (
-            self.env.shield_turn_steps
-            or self.env.shield_held_turn
-            or self.env.shield_turn_room is not None
-        ):
-            raise ValueError(
-                "--env.shield_turn_steps, --env.shield_held_turn and --env.shield_turn_room "
-                "apply to the shield: give --env.shield_margin too"
-            )
         if self.eval.freq:
             self._check_eval_scenes()
         if not 0.0 < self.offline.ratio < 1.0:

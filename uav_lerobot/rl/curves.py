@@ -30,7 +30,7 @@ COLUMNS: tuple[str, ...] = (
     "env_steps_per_s",
     "updates_per_s",
     "bc_loss",  # only with --offline.bc_weight
-    "shield_rate",  # only with --env.shield_margin: share of env steps the shield changed
+    "shield_rate",  # only with --shield.margin: share of env steps the shield changed
 )
 #: Panels of ``curves.png``: (column, title, y label).
 PANELS: tuple[tuple[str, str, str], ...] = (

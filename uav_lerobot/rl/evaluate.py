@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from uav_lerobot.cli_args import comma_list
-from uav_lerobot.envs.explore_env import ExploreEnv
+from uav_lerobot.envs.registration import TIME_LIMIT_S
+from uav_lerobot.envs.vector import Wrapper, make_env
 from uav_lerobot.rl.policy import PolicyBundle, act
+from uav_lerobot.scenes.catalog import scene_info
+from uav_lerobot.scenes.spawns import evaluation_start_indices
 
 
 @dataclass(frozen=True)
@@ -40,29 +43,37 @@ def evaluate(
     bundle: PolicyBundle,
     scene: str,
     starts: int,
-    time_limit_s: float = 1500.0,
-    **env_kwargs: Any,
+    time_limit_s: float = TIME_LIMIT_S,
+    controller: str = "ideal",
+    wrappers: Sequence[Wrapper] = (),
 ) -> EvaluationResult:
-    """Fly the deterministic policy from evaluation starts ``0..starts-1`` of each of the
-    comma-separated scenes ``scene``, all episodes stepped together (one batched forward pass
-    per step); the result averages every episode. ``env_kwargs`` go to each
-    :class:`ExploreEnv` (the controller, the footprint shield and its reward weight: the
-    training envs' own, so the evaluation flies the env the policy learns in)."""
+    """Fly the deterministic policy from ``starts`` evaluation starts of each of the
+    comma-separated scenes ``scene`` (the evenly spread ones ``uav-eval --starts`` flies), all
+    episodes stepped together (one batched forward pass per step); the result averages every
+    episode. ``controller`` and ``wrappers`` (the footprint shield with its reward weight) are
+    the training envs' own, so the evaluation flies the env the policy learns in."""
     scenes = comma_list(scene)
     if not scenes:
         raise ValueError(f"no evaluation scene in {scene!r}")
-    envs = [
-        ExploreEnv(
-            scene=name,
-            observations=bundle.observations,
-            spawn=i,
-            time_limit_s=time_limit_s,
-            **env_kwargs,
-        )
+    picked = [
+        (name, i)
         for name in scenes
-        for i in range(starts)
+        for i in evaluation_start_indices(scene_info(name).n_evaluation_starts, starts)
     ]
-    seeds = [i for _ in scenes for i in range(starts)]
+    envs = [
+        make_env(
+            {
+                "scene": name,
+                "observations": bundle.observations,
+                "controller": controller,
+                "spawn": i,
+                "time_limit_s": time_limit_s,
+            },
+            wrappers,
+        )
+        for name, i in picked
+    ]
+    seeds = [i for _, i in picked]
     observations = [env.reset(seed=seed)[0] for seed, env in zip(seeds, envs, strict=True)]
     returns = np.zeros(len(envs))
     final: list[dict | None] = [None] * len(envs)

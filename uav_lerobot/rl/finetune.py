@@ -18,6 +18,7 @@ from __future__ import annotations
 import logging
 import time
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -26,7 +27,8 @@ import torch
 from tqdm import tqdm
 
 from uav_lerobot.envs.observations import observation_space, resolve_observation_keys
-from uav_lerobot.envs.vector import BatchedVectorEnv
+from uav_lerobot.envs.vector import BatchedVectorEnv, Wrapper
+from uav_lerobot.experts.shield_wrapper import ShieldWrapper
 from uav_lerobot.rl import checkpoint as ckpt
 from uav_lerobot.rl.buffer import ReplayBuffer
 from uav_lerobot.rl.config import FinetuneConfig
@@ -103,26 +105,21 @@ class FinetuneResult:
     updates: int
 
 
-def _flight_kwargs(cfg: FinetuneConfig) -> dict[str, Any]:
-    """What the training envs and the periodic evaluation's envs share: the controller, the
-    footprint shield and its reward weight."""
-    return {
-        "controller": cfg.env.controller,
-        "shield_margin": cfg.env.shield_margin,
-        "shield_turn_steps": cfg.env.shield_turn_steps,
-        "shield_held_turn": cfg.env.shield_held_turn,
-        "shield_turn_room": cfg.env.shield_turn_room,
-        "reward_weights": {"shield": cfg.env.shield_weight},
-    }
+def _env_wrappers(cfg: FinetuneConfig) -> tuple[Wrapper, ...]:
+    """What wraps the training envs and the periodic evaluation's envs alike: the footprint
+    shield with its reward weight, when ``--shield.margin`` is set."""
+    if not cfg.shield.on:
+        return ()
+    return (partial(ShieldWrapper, config=cfg.shield, penalty=cfg.env.shield_weight),)
 
 
 def _env_kwargs(cfg: FinetuneConfig, observations: str) -> dict[str, Any]:
     return {
         "scene": cfg.env.scene,
         "observations": observations,
+        "controller": cfg.env.controller,
         "spawn": "train",
         "time_limit_s": cfg.env.time_limit_s,
-        **_flight_kwargs(cfg),
     }
 
 
@@ -204,7 +201,11 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
         space = observation_space(resolve_observation_keys(observations))  # the env's
         demos = load_demonstrations(cfg.offline.repo_id, cfg.offline.root, space, cfg.progress)
     envs = BatchedVectorEnv(
-        cfg.env.num_envs, _env_kwargs(cfg, observations), cfg.env.num_workers, cfg.env.spin_s
+        cfg.env.num_envs,
+        _env_kwargs(cfg, observations),
+        cfg.env.num_workers,
+        cfg.env.spin_s,
+        _env_wrappers(cfg),
     )
     n = cfg.env.num_envs
     buffer = ReplayBuffer(cfg.buffer_size, envs.single_observation_space, 2, n)
@@ -341,7 +342,8 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
                     cfg.eval.scene,
                     cfg.eval.starts,
                     cfg.eval.time_limit_s,
-                    **_flight_kwargs(cfg),
+                    cfg.env.controller,
+                    _env_wrappers(cfg),
                 )
                 append_row(evals_csv, result.row(counters["env_steps"]), EVAL_COLUMNS)
                 counters["next_eval"] += cfg.eval.freq

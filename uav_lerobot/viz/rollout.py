@@ -18,6 +18,8 @@ import numpy as np
 from uav_lerobot.envs.explore_env import ExploreEnv, SpawnSpec
 from uav_lerobot.experts.base import Pilot
 from uav_lerobot.experts.reactive import ReactiveWanderer
+from uav_lerobot.experts.shield import ShieldConfig
+from uav_lerobot.experts.shield_wrapper import shielded
 from uav_lerobot.viz.episode import GRID_EVERY, Episode, Event, room_events, snapshot_due
 
 PILOT_NAMES = ("frontier", "window_frontier", "reactive", "random")
@@ -72,10 +74,12 @@ def rollout_episode(
     seed: int = 0,
     grid_every: int = GRID_EVERY,
     controller: str = "ideal",
+    shield: ShieldConfig | None = None,
 ) -> Episode:
     """Fly ``pilot`` on ``scene`` from ``start`` for up to ``seconds`` of sim time (or until the
-    episode terminates) and return the whole flight, world grid every ``grid_every`` steps."""
-    env = ExploreEnv(
+    episode terminates), through the footprint ``shield`` when it is on, and return the whole
+    flight (the flown actions), world grid every ``grid_every`` steps."""
+    base = ExploreEnv(
         scene=scene,
         observations="all",
         controller=controller,
@@ -83,9 +87,10 @@ def rollout_episode(
         time_limit_s=seconds,
         seed=seed,
     )
+    env = base if shield is None else shielded(base, shield)
     obs, info = env.reset(seed=seed)
-    pilot.reset(env)
-    rt = env.runtime
+    pilot.reset(base)
+    rt = base.runtime
     images: dict[str, list[np.ndarray]] = {key: [obs[key]] for key in _IMAGES}
     infos: list[dict[str, Any]] = [info]
     actions: list[np.ndarray] = []
@@ -95,10 +100,10 @@ def rollout_episode(
     done = False
     try:
         while not done:
-            action = np.asarray(pilot.act(env, obs), dtype=np.float32)
+            action = np.asarray(pilot.act(base, obs), dtype=np.float32)
             obs, reward, terminated, truncated, new_info = env.step(action)
             step = len(infos)
-            actions.append(action)
+            actions.append(np.asarray(new_info.get("executed_action", action), np.float32))
             rewards.append(float(reward))
             for key in _IMAGES:
                 images[key].append(obs[key])
@@ -120,7 +125,7 @@ def rollout_episode(
         title=title,
         plan=rt.plan,
         grid_spec=rt.grid.spec,
-        dt=env.clock.policy_dt,
+        dt=base.clock.policy_dt,
         pose=pose,
         depth=np.stack(images["depth"]),
         semantic=np.stack(images["semantic"]),
