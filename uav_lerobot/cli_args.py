@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import io
 import json
+import re
+import sys
 import types
 import typing
-from collections.abc import Collection, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from pathlib import Path
 
 #: What an optional text option is given to mean ``None`` (draccus's spelling).
@@ -89,18 +93,83 @@ def text_fields(config_class: type, prefix: str = "") -> tuple[set[str], set[str
     return names, nullable
 
 
+def config_error(err: Exception) -> str:
+    """One line saying which flag of a failed ``draccus.parse`` is wrong and how: the value
+    that did not decode, the check of a config's ``__post_init__`` that refused it, or a flag
+    given a value where it names a group of flags."""
+    from draccus.utils import DecodingError, ParsingError
+
+    cause = err.__cause__
+    if isinstance(err, DecodingError):
+        if isinstance(cause, DecodingError):  # a union type: the member that came closest
+            err, cause = cause, cause.__cause__
+        text = str(err)
+        flag = re.match(r"`([^`]+)`: ", text)
+        if flag is None:
+            return text.splitlines()[0]
+        name = flag.group(1)
+        if cause is not None and not isinstance(cause, ValueError):  # a section given a value
+            value = re.search(r"value='([^']*)'", text)
+            given = f"={value.group(1)}" if value else ""
+            return f"--{name}{given}: --{name} is a group of flags, give --{name}.<flag>=VALUE"
+        return f"--{name}: {text[flag.end() :].splitlines()[0]}"
+    if isinstance(err, ParsingError) and isinstance(cause, ValueError):
+        return str(cause)
+    return str(err).splitlines()[0] if str(err) else type(err).__name__
+
+
+def section_help(text: str, sections: Mapping[str, str]) -> str:
+    """draccus's ``--help`` with the line it writes for a section flag (``--shield str  Config
+    file for shield``, twice) said once, and said as what it is: ``sections[name]`` or "the
+    --name.* flags from a YAML file"."""
+    out: list[str] = []
+    for line in text.splitlines(keepends=True):
+        found = re.search(r"Config file for (\S+)", line)
+        if found is None:
+            out.append(line)
+            continue
+        name = found.group(1)
+        said = sections.get(name, f"the --{name}.* flags from a YAML file")
+        line = line.replace(found.group(0), said)
+        if line not in out:
+            out.append(line)
+    return "".join(out)
+
+
 def parse_config[Config](
     config_class: type[Config],
     args: Sequence[str],
     prog: str | None = None,
     config_path: Path | None = None,
+    sections: Mapping[str, str] | None = None,
 ) -> Config:
     """``draccus.parse`` of ``args`` with option names underscored (:func:`underscore_flags`)
     and every text option's value kept as written (:func:`verbatim_values`): a task, path or
     scene list reaches its ``str``/``Path`` field unchanged, never read as a YAML boolean,
-    number or mapping. ``null`` still unsets an optional one."""
+    number or mapping. ``null`` still unsets an optional one.
+
+    A value that does not parse, or that a config's checks refuse, ends the program like an
+    unknown flag does: ``PROG: error: <what is wrong>`` on stderr, exit status 2. ``--help``
+    describes a section flag (``--shield``) by ``sections`` (:func:`section_help`)."""
     import draccus
+    from draccus.utils import ParsingError
 
     names, nullable = text_fields(config_class)
     argv = verbatim_values(underscore_flags(args), names, nullable)
-    return draccus.parse(config_class, config_path=config_path, args=argv, prog=prog)
+    if "-h" in argv or "--help" in argv:
+        shown = io.StringIO()
+        with contextlib.redirect_stdout(shown):
+            try:
+                draccus.parse(config_class, config_path=config_path, args=argv, prog=prog)
+            except SystemExit as done:
+                status = done.code
+            else:
+                status = 0
+        print(section_help(shown.getvalue(), sections or {}), end="")
+        raise SystemExit(status)
+    try:
+        return draccus.parse(config_class, config_path=config_path, args=argv, prog=prog)
+    except (ParsingError, ValueError) as err:
+        name = prog or Path(sys.argv[0]).name
+        print(f"{name}: error: {config_error(err)}", file=sys.stderr)
+        raise SystemExit(2) from None

@@ -6,8 +6,8 @@
 
 Flags may also be spelled the draccus way (``--repo_id``). The Hub is ``HF_ENDPOINT``
 (default huggingface.co); writes need ``HF_TOKEN`` or ``hf auth login``.
-``--root`` defaults to ``$HF_LEROBOT_HOME/<repo_id>`` like LeRobot. Errors print
-``error: <message>`` and exit with status 1.
+``--root`` defaults to ``$HF_LEROBOT_HOME/<repo_id>`` like LeRobot. A bad flag exits with
+status 2; other errors print ``error: <message>`` and exit with status 1.
 """
 
 from __future__ import annotations
@@ -79,11 +79,18 @@ def main(argv: list[str] | None = None) -> int:
     if args[0] not in COMMANDS:
         print(f"error: unknown command {args[0]!r}: use push, pull or serve", file=sys.stderr)
         return 1
-    cfg = parse_config(COMMANDS[args[0]], args[1:], prog=f"uav-hub {args[0]}")
+    try:
+        cfg = parse_config(COMMANDS[args[0]], args[1:], prog=f"uav-hub {args[0]}")
+    except SystemExit as done:  # a bad flag (reported) or --help
+        return int(done.code or 0)
     if isinstance(cfg, ServeConfig):
         from uav_lerobot.testing.hub import serve
 
-        serve(cfg.data, cfg.port)
+        try:
+            serve(cfg.data, cfg.port)
+        except (OSError, ValueError) as err:  # a taken port, or none at all
+            print(f"error: --port={cfg.port}: cannot serve on 127.0.0.1: {err}", file=sys.stderr)
+            return 1
         return 0
     from uav_lerobot.data.hub import HubError  # imports LeRobot: only for push / pull
 

@@ -13,8 +13,6 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-import draccus
-
 from uav_lerobot import cli_args
 from uav_lerobot.cli_args import underscore_flags
 from uav_lerobot.rl.config import FinetuneConfig
@@ -42,10 +40,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     logging.getLogger("lerobot").setLevel(logging.WARNING)
     try:
         cfg = parse_config(sys.argv[1:] if argv is None else argv)
-    except (ValueError, FileNotFoundError, draccus.utils.ParsingError) as err:
-        cause = err.__cause__ if isinstance(err, draccus.utils.ParsingError) else None
-        print(f"{PROG}: error: {cause or err}", file=sys.stderr)
+        if cfg.policy.path:  # a bad checkpoint fails before the output folder is made
+            from uav_lerobot.evaluation.checkpoint import read_checkpoint_config, verify_weights
+
+            read_checkpoint_config(cfg.policy.path)
+            verify_weights(cfg.policy.path)
+    except (ValueError, FileNotFoundError) as err:
+        print(f"{PROG}: error: {err}", file=sys.stderr)
         return 2
+    except SystemExit as done:  # a bad flag (reported) or --help
+        return int(done.code or 0)
     # Idle OpenMP threads must sleep, not spin: they would steal the vector env worker's core
     # (and, on a busy machine, a spinning pool makes each update ~10x slower). Set before torch
     # loads; torch and LeRobot load only for a real run.

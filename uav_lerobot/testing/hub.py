@@ -757,11 +757,13 @@ class HubServer(ThreadingHTTPServer):
     daemon_threads = True
 
     def __init__(self, data_dir: Path, port: int = 0) -> None:
+        if not 0 <= port <= 65535:
+            raise ValueError(f"port must be in 0..65535 (0: any free one), got {port}")
+        super().__init__(("127.0.0.1", port), _Handler)  # first: a taken port creates nothing
         self.store = HubStore(Path(data_dir))
         self.pending_uploads: dict[str, int] = {}
         self.hits: list[tuple[str, str]] = []
         self._thread: threading.Thread | None = None
-        super().__init__(("127.0.0.1", port), _Handler)
 
     @property
     def url(self) -> str:

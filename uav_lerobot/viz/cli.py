@@ -17,11 +17,12 @@ viewer is spawned when a display is available, else Rerun's web viewer is served
 from __future__ import annotations
 
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
 
 from uav_lerobot.cli_args import parse_config
+from uav_lerobot.experts.shield import ShieldConfig
 from uav_lerobot.viz.blueprint import episode_blueprint
 from uav_lerobot.viz.episode import GRID_EVERY, Episode
 from uav_lerobot.viz.logger import log_episode
@@ -46,6 +47,8 @@ class VizConfig:
     seconds: float = 120.0  # longest rollout in sim seconds (it also stops when the episode ends)
     seed: int = 0  # rollout env and pilot seed
     controller: str = "ideal"  # rollout controller: ideal | quadrotor
+    # The footprint shield the rollout flies through (docs/shield.md; off unless --shield.margin).
+    shield: ShieldConfig = field(default_factory=ShieldConfig)
     save: Path | None = None  # write this .rrd (with its blueprint) headless instead of viewing
     viewer: str = "auto"  # auto (native if a display, else web) | spawn | web
     web_port: int = 9090  # web viewer HTTP port (127.0.0.1)
@@ -88,7 +91,7 @@ def build_episode(cfg: VizConfig) -> Episode:
     pilot = make_pilot(cfg.policy, cfg.policy_path, seed=cfg.seed)
     start = "train" if cfg.start is None else cfg.start
     return rollout_episode(
-        pilot, cfg.scene, start, cfg.seconds, cfg.seed, cfg.grid_every, cfg.controller
+        pilot, cfg.scene, start, cfg.seconds, cfg.seed, cfg.grid_every, cfg.controller, cfg.shield
     )
 
 
@@ -99,7 +102,7 @@ def run(cfg: VizConfig) -> Episode:
     episode = build_episode(cfg)
     blueprint = episode_blueprint()
     log = partial(log_episode, ep=episode)
-    print(f"{episode.title}: {episode.num_states} states, coverage {episode.coverage[-1]:.1%}")
+    print(f"{episode.title}: {episode.num_states} states, coverage {episode.end_coverage:.1%}")
     if cfg.save is not None:
         seconds = save_rrd(cfg.save, log, blueprint, episode.title)
         print(f"logged in {seconds:.2f} s, saved {cfg.save}")

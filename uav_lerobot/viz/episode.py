@@ -52,6 +52,14 @@ class Episode:
     grid_steps: np.ndarray  # (M,) int, increasing
     grids: np.ndarray  # (M, ny, nx) uint8
     events: list[Event] = field(default_factory=list)
+    # Coverage after the last action when no state holds it (a dataset episode: its provenance's
+    # final_coverage); None: the last state's.
+    final_coverage: float | None = None
+
+    @property
+    def end_coverage(self) -> float:
+        """The coverage the episode ended with (after its last action)."""
+        return float(self.coverage[-1] if self.final_coverage is None else self.final_coverage)
 
     def __post_init__(self) -> None:
         n = len(self.pose)

@@ -18,11 +18,14 @@ from pathlib import Path
 
 import numpy as np
 
-from uav_lerobot.data.features import decode_frame
+from uav_lerobot.data.features import DEPTH_KEY, OCCUPANCY_KEY, SEMANTIC_KEY, decode_frame
 from uav_lerobot.data.provenance import episode_provenance
 from uav_lerobot.envs.scene_runtime import SceneRuntime, scene_runtime_factory
 from uav_lerobot.sim.spec import DEFAULT_CAMERA, DEFAULT_DRONE
 from uav_lerobot.viz.episode import GRID_EVERY, Episode, Event, room_events, snapshot_due
+
+#: Dataset features the view decodes besides the pose, action, reward and coverage.
+VIEWED_FEATURES = (DEPTH_KEY, SEMANTIC_KEY, OCCUPANCY_KEY)
 
 
 def replay_grid(
@@ -63,11 +66,27 @@ def _outcome(step: int, last: dict[str, np.ndarray]) -> list[Event]:
 def dataset_episode(
     repo_id: str, episode: int, root: str | Path | None = None, grid_every: int = GRID_EVERY
 ) -> Episode:
-    """Episode ``episode`` of the LeRobotDataset ``repo_id`` (at ``root``), world grid every
-    ``grid_every`` steps. ``ValueError`` if the episode does not exist or records no scene."""
+    """Episode ``episode`` of the local LeRobotDataset ``repo_id`` (at ``root``), world grid
+    every ``grid_every`` steps. ``ValueError`` if there is no such local dataset (it is never
+    fetched from a Hub), it lacks a feature the view needs, or the episode does not exist or
+    records no scene."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
+    from uav_lerobot.data.recorder import default_root
+
+    root = Path(root) if root is not None else default_root(repo_id)
+    if not (root / "meta" / "info.json").is_file():
+        raise ValueError(
+            f"no local dataset {repo_id!r} at {root} (meta/info.json missing): give --root, or "
+            "fetch it first with uav-hub pull"
+        )
     ds = LeRobotDataset(repo_id, root=root)
+    missing = [k for k in VIEWED_FEATURES if k not in ds.meta.features]
+    if missing:
+        raise ValueError(
+            f"dataset {repo_id!r} at {root} has no {', '.join(missing)}: uav-viz shows "
+            "datasets with every feature uav-record writes (not a copy slimmed for training)"
+        )
     if not 0 <= episode < ds.meta.total_episodes:
         raise ValueError(f"{repo_id} has episodes 0..{ds.meta.total_episodes - 1}, not {episode}")
     record = next(p for p in episode_provenance(ds.root) if p["episode_index"] == episode)
@@ -91,6 +110,7 @@ def dataset_episode(
     rt = scene_runtime_factory(DEFAULT_DRONE, "ideal", DEFAULT_CAMERA)(scene)
     steps, grids = replay_grid(rt, pose, stack("depth_line"), grid_every)
     plan = rt.plan
+    final = record.get("final_coverage")  # after the last action, which no frame shows
     expert = record.get("expert", "unknown pilot")
     title = f"{repo_id} episode {episode}: {expert} on {scene}"
     return Episode(
@@ -105,11 +125,17 @@ def dataset_episode(
         coverage=stack("coverage")[:, 0].astype(np.float64),
         actions=stack("action"),
         rewards=stack("reward")[:, 0].astype(np.float64),
+        final_coverage=final,
         grid_steps=steps,
         grids=grids,
         events=[
             Event(0, "INFO", title),
             *room_events(plan, pose),
             *_outcome(len(frames), frames[-1]),
+            *(
+                [Event(len(frames), "INFO", f"end coverage {final:.1%}")]
+                if final is not None
+                else []
+            ),
         ],
     )
