@@ -1,7 +1,7 @@
 """Choose the footprint shield's thresholds on validation floors (``lab/sweep_shield.py``).
 
-The shield's options (``--shield-margin``, ``--shield-turn-steps``, ``--shield-held-turn``,
-``--shield-turn-room``) change what a policy achieves through it, so picking them on the floors
+The shield's options (``--shield.margin``, ``--shield.turn_steps``, ``--shield.held_turn``,
+``--shield.turn_room``) change what a policy achieves through it, so picking them on the floors
 that are then reported makes those numbers optimistic. A sweep runs the real ``uav-eval`` once
 per combination of a grid on floors that are neither training nor test floors (by default
 24 procedural floors, ``gen:301``..``gen:324``), tabulates each setting, compares each one

@@ -5,7 +5,7 @@ ones it gave up, so two states that look alike to a policy can get different lab
 keeps no state between steps. It reads the drone's world grid only inside the
 ``radius`` (4.5 m) disk around the drone, which the policy's 9.6 m egocentric crop always
 contains, plus the pose and the live depth line, so its labels are a function of what an O4
-policy sees (up to the crop's rotation and resampling). Each step (docs/dagger.md, session 7):
+policy sees (up to the crop's rotation and resampling). Each step (docs/window_pilot.md):
 
 1. **Look.** When the disk holds a frontier: a simulated 360° scan over the disk
    (:func:`sure_gain`), where a ray that meets an UNKNOWN cell before any OCCUPIED one would
