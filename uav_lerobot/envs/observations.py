@@ -75,17 +75,26 @@ def resolve_observation_keys(observations: str | Sequence[str]) -> tuple[str, ..
     return keys
 
 
+#: Class ids of the class-map keys (the others are measurements).
+NUM_CLASSES: dict[str, int] = {
+    OCCUPANCY: NUM_MAP_CLASSES,
+    SEMANTIC_LINE: NUM_SEMANTIC_CLASSES,
+    SEMANTIC: NUM_SEMANTIC_CLASSES,
+}
+
+
 def observation_space(
     keys: Sequence[str], camera: CameraSpec = DEFAULT_CAMERA, map_size: int = MAP_SIZE
 ) -> spaces.Dict:
-    """The Dict observation space for ``keys``."""
+    """The Dict observation space for ``keys``: every key's shape, type and bounds, defined
+    here only (policies read their input shapes from it)."""
     h, w, r = camera.height, camera.width, camera.max_range
     table = {
-        OCCUPANCY: spaces.Box(0, NUM_MAP_CLASSES - 1, (map_size, map_size), np.uint8),
+        OCCUPANCY: spaces.Box(0, NUM_CLASSES[OCCUPANCY] - 1, (map_size, map_size), np.uint8),
         DEPTH_LINE: spaces.Box(0.0, r, (w,), np.float32),
-        SEMANTIC_LINE: spaces.Box(0, NUM_SEMANTIC_CLASSES - 1, (w,), np.uint8),
+        SEMANTIC_LINE: spaces.Box(0, NUM_CLASSES[SEMANTIC_LINE] - 1, (w,), np.uint8),
         DEPTH: spaces.Box(0.0, r, (h, w), np.float32),
-        SEMANTIC: spaces.Box(0, NUM_SEMANTIC_CLASSES - 1, (h, w), np.uint8),
+        SEMANTIC: spaces.Box(0, NUM_CLASSES[SEMANTIC] - 1, (h, w), np.uint8),
         LINEAR_VELOCITY: spaces.Box(-VELOCITY_BOUND, VELOCITY_BOUND, (3,), np.float32),
         ANGULAR_VELOCITY: spaces.Box(-VELOCITY_BOUND, VELOCITY_BOUND, (3,), np.float32),
     }

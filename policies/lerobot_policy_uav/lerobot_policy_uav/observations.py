@@ -38,15 +38,13 @@ from uav_lerobot.envs.observations import (
     ANGULAR_VELOCITY,
     DEPTH_LINE,
     LINEAR_VELOCITY,
-    MAP_SIZE,
+    NUM_CLASSES,
     OBSERVATION_SETS,
     OCCUPANCY,
     SEMANTIC,
     SEMANTIC_LINE,
+    observation_space,
 )
-from uav_lerobot.mapping.cells import NUM_MAP_CLASSES
-from uav_lerobot.scenes.semantics import NUM_SEMANTIC_CLASSES
-from uav_lerobot.sim.spec import DEFAULT_CAMERA
 
 OBS_PREFIX = "observation."
 InputKind = Literal["class_image", "class_line", "depth_line", "vector"]
@@ -86,32 +84,19 @@ class InputSpec:
         return self.shape[0]
 
 
-_W = DEFAULT_CAMERA.width
+# Each input's encoding; its shape and classes are the env's (envs/observations.py).
+_INPUTS: dict[str, tuple[InputKind, str]] = {
+    OCCUPANCY: ("class_image", "egocentric occupancy map, one-hot agent/occupied/free/unknown"),
+    SEMANTIC: ("class_image", "semantic image, one-hot 6 classes"),
+    DEPTH_LINE: ("depth_line", "depth line (centre row), m / 4"),
+    SEMANTIC_LINE: ("class_line", "semantic line (centre row), one-hot 6 classes"),
+    LINEAR_VELOCITY: ("vector", "linear velocity, mean/std"),
+    ANGULAR_VELOCITY: ("vector", "angular velocity, mean/std"),
+}
+_SPACE = observation_space(tuple(_INPUTS))
 INPUT_SPECS: dict[str, InputSpec] = {
-    OCCUPANCY: InputSpec(
-        OCCUPANCY,
-        "class_image",
-        (MAP_SIZE, MAP_SIZE),
-        NUM_MAP_CLASSES,
-        "egocentric occupancy map, one-hot agent/occupied/free/unknown",
-    ),
-    SEMANTIC: InputSpec(
-        SEMANTIC,
-        "class_image",
-        (DEFAULT_CAMERA.height, _W),
-        NUM_SEMANTIC_CLASSES,
-        "semantic image, one-hot 6 classes",
-    ),
-    DEPTH_LINE: InputSpec(DEPTH_LINE, "depth_line", (_W,), 0, "depth line (centre row), m / 4"),
-    SEMANTIC_LINE: InputSpec(
-        SEMANTIC_LINE,
-        "class_line",
-        (_W,),
-        NUM_SEMANTIC_CLASSES,
-        "semantic line (centre row), one-hot 6 classes",
-    ),
-    LINEAR_VELOCITY: InputSpec(LINEAR_VELOCITY, "vector", (3,), 0, "linear velocity, mean/std"),
-    ANGULAR_VELOCITY: InputSpec(ANGULAR_VELOCITY, "vector", (3,), 0, "angular velocity, mean/std"),
+    key: InputSpec(key, kind, _SPACE[key].shape, NUM_CLASSES.get(key, 0), description)
+    for key, (kind, description) in _INPUTS.items()
 }
 #: Inputs normalised with dataset statistics (MEAN_STD); every other input has a fixed encoding.
 NORMALISED_KINDS: frozenset[str] = frozenset({"vector"})
