@@ -17,7 +17,13 @@ from uav_lerobot.data.provenance import (
     parse_task,
     read_sidecar,
 )
-from uav_lerobot.data.record_cli import load_recipe, main, make_pilot
+from uav_lerobot.data.record_cli import (
+    RecordConfig,
+    entries_from_config,
+    load_recipe,
+    main,
+    make_pilot,
+)
 from uav_lerobot.data.recorder import RecorderError, default_root
 
 UAV_RECORD = str(Path(sys.executable).parent / "uav-record")
@@ -357,3 +363,10 @@ def test_dagger_with_a_shielded_learner(trained_uav_bc_checkpoint: Path, tmp_pat
     bare = [a for a in args if a != "--shield.margin=0.01"]
     assert main([*bare, "--resume=true", "--episodes=1", "--time-limit-s=1"]) == 0
     assert seeds(root) == [0, 1, 0]
+
+
+def test_a_scene_list_records_the_episodes_on_each_scene() -> None:
+    entries = entries_from_config(RecordConfig(scene="tiny, train_1", episodes=2, seed=5))
+    assert [(e.scene, e.episodes, e.seed) for e in entries] == [("tiny", 2, 5), ("train_1", 2, 5)]
+    with pytest.raises(RecorderError, match="--scene is empty"):
+        entries_from_config(RecordConfig(scene=" , "))

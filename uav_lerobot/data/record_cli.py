@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from uav_lerobot.cli_args import parse_config
+from uav_lerobot.cli_args import comma_list, parse_config
 from uav_lerobot.data.recorder import (
     DEFAULT_TASK,
     DatasetRecorder,
@@ -70,7 +70,8 @@ class RecordConfig:
     expert: str = "frontier"
     # Frontier expert mode: standard | challenging (frontier_challenging sets it).
     mode: str = "standard"
-    # Scene: train_1..3, test_A..C, tiny, gen:<seed> or a floor-plan .yaml path.
+    # Scene: train_1..3, test_A..C, tiny, gen:<seed> or a floor-plan .yaml path; several,
+    # comma-separated, record --episodes on each.
     scene: str = "train_1"
     # Episodes to record (>= 1; discarded teleop episodes do not count). With --seed these are
     # seeds seed..seed+N-1, and those the dataset already holds (--resume) count as done, so N is
@@ -227,14 +228,17 @@ def make_pilot(expert: str, mode: str = "standard", seed: int | None = None) -> 
 
 
 def entries_from_config(cfg: RecordConfig) -> tuple[RecipeEntry, ...]:
-    """The entries a run records: the recipe's, or one from ``--scene/--expert/...``."""
+    """The entries a run records: the recipe's, or one per ``--scene`` from ``--expert/...``."""
     if cfg.recipe:
         return load_recipe(cfg.recipe).entries
     if cfg.episodes < 1:
         raise RecorderError(f"--episodes must be >= 1, got {cfg.episodes}")
-    return (
+    scenes = comma_list(cfg.scene)
+    if not scenes:
+        raise RecorderError("--scene is empty")
+    return tuple(
         RecipeEntry(
-            scene=cfg.scene,
+            scene=scene,
             expert=cfg.expert,
             episodes=cfg.episodes,
             mode=cfg.mode,
@@ -242,7 +246,8 @@ def entries_from_config(cfg: RecordConfig) -> tuple[RecipeEntry, ...]:
             controller=cfg.controller,
             spawn=cfg.spawn,
             time_limit_s=cfg.time_limit_s,
-        ),
+        )
+        for scene in scenes
     )
 
 
@@ -399,9 +404,9 @@ def run(cfg: RecordConfig) -> list[EpisodeOutcome]:
     entries = entries_from_config(cfg)
     if cfg.beta and not cfg.learner_path:
         raise RecorderError("--beta applies to DAgger only: give --learner-path too")
-    learner = Learner(cfg.learner_path, cfg.beta) if cfg.learner_path else None
-    if learner is not None and any(e.expert in TELEOP_EXPERTS for e in entries):
+    if cfg.learner_path and any(e.expert in TELEOP_EXPERTS for e in entries):
         raise RecorderError("DAgger (--learner-path) needs a scripted expert to label states")
+    learner = Learner(cfg.learner_path, cfg.beta) if cfg.learner_path else None
     with DatasetRecorder(cfg.repo_id, cfg.root, resume=cfg.resume) as recorder:
         outcomes = record_entries(entries, recorder, cfg.task, cfg.progress, learner, cfg.shield)
         logger.info(

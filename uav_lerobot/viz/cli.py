@@ -42,7 +42,9 @@ class VizConfig:
     # Live rollout with a built-in pilot: frontier | window_frontier | random | reactive.
     policy: str | None = None
     policy_path: Path | None = None  # live rollout of a checkpoint dir; also --policy.path=DIR
-    scene: str = "train_1"  # rollout scene: catalog name, gen:<seed>, or a floor-plan YAML
+    # Rollout scene: catalog name, gen:<seed>, or a floor-plan YAML; several, comma-separated:
+    # one of them, picked by --seed.
+    scene: str = "train_1"
     start: int | None = None  # rollout evaluation start index; unset: random training spawn
     seconds: float = 120.0  # longest rollout in sim seconds (it also stops when the episode ends)
     seed: int = 0  # rollout env and pilot seed
