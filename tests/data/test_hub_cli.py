@@ -220,3 +220,40 @@ def test_card_uses_provenance(make_tiny_dataset: Callable[..., Path]) -> None:
     assert "**Scenes:** train_1, train_2" in card and "**Expert kinds:** frontier" in card
     assert "**Augmentation:** flip=True, action_noise=0.05" in card and "**seed:** 7" in card
     assert "**Scenes:** not recorded" in build_dataset_card(meta, REPO)
+
+
+def test_a_card_the_hub_refuses_stops_the_push_before_any_upload(
+    make_tiny_dataset: Callable[..., Path], hub_env: HubServer, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``LeRobotDataset.push_to_hub`` checks its card only after uploading every data file;
+    ``push_dataset`` checks the same card first, so a refusal leaves no repo behind."""
+    from uav_lerobot.testing import hub as loopback
+
+    def refuse(handler: object) -> None:
+        raise loopback.HubRequestError(400, "card refused for this test")
+
+    monkeypatch.setattr(loopback._Handler, "_validate_yaml", refuse)
+    with pytest.raises(HubError, match="card refused for this test"):
+        push_dataset(REPO, make_tiny_dataset(REPO))
+    assert not HfApi(endpoint=hub_env.url).repo_exists(REPO, repo_type="dataset")
+
+
+def test_a_push_that_fails_part_way_deletes_the_repo_it_created(
+    make_tiny_dataset: Callable[..., Path], hub_env: HubServer, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The data files are up when the v3.0 tag fails: a repo without its tag is not left
+    behind; one that existed before is kept."""
+    root = make_tiny_dataset(REPO)
+    api = HfApi(endpoint=hub_env.url)
+
+    def no_tag(*args: object, **kwargs: object) -> None:
+        raise RuntimeError("tag refused for this test")
+
+    monkeypatch.setattr(HfApi, "create_tag", no_tag)
+    with pytest.raises(HubError, match="tag refused.*the half-pushed repo was deleted"):
+        push_dataset(REPO, root)
+    assert not api.repo_exists(REPO, repo_type="dataset")
+    api.create_repo(REPO, repo_type="dataset")
+    with pytest.raises(HubError, match="tag refused.*existed before.*push again"):
+        push_dataset(REPO, root)
+    assert api.repo_exists(REPO, repo_type="dataset")

@@ -1,6 +1,7 @@
 """The loopback Hub server, driven by the real ``huggingface_hub`` client, and the network guard."""
 
 import asyncio
+import json
 import os
 import socket
 import subprocess
@@ -264,3 +265,27 @@ def test_guard_routes_card_validation_to_loopback(hub_env: HubServer) -> None:
     unclosed = {"content": "---\nlicense: mit\n# never closed\n", "repoType": "dataset"}
     answer = httpx.post(f"{hub_env.url}/api/validate-yaml", json=unclosed)
     assert answer.status_code == 400 and "not closed" in answer.json()["error"]
+
+
+@pytest.mark.parametrize("path", ["../outside.txt", "/abs.txt", "data/../../x", "a/../b", ""])
+def test_a_commit_path_outside_the_repo_is_refused_and_changes_nothing(
+    repo: tuple[HubServer, list[str]], tmp_path: Path, path: str
+) -> None:
+    """The real Hub refuses ``..`` and a leading ``/`` (huggingface_hub's own client does not
+    send them, so the request is written by hand); stored, such a path breaks every download."""
+    hub, (_, second) = repo
+    lines = [
+        {"key": "header", "value": {"summary": "escape"}},
+        {"key": "file", "value": {"path": "fine.txt", "content": "aGk=", "encoding": "base64"}},
+        {"key": "file", "value": {"path": path, "content": "aGk=", "encoding": "base64"}},
+    ]
+    answer = httpx.post(
+        f"{hub.url}/api/datasets/{REPO}/commit/main",
+        content="\n".join(json.dumps(line) for line in lines),
+        headers={"authorization": f"Bearer {TOKEN}", "content-type": "application/x-ndjson"},
+    )
+    assert answer.status_code == 400 and "Invalid path in commit" in answer.text
+    assert _api(hub).dataset_info(REPO).sha == second  # nothing committed, not even fine.txt
+    out = snapshot_download(REPO, repo_type="dataset", endpoint=hub.url, local_dir=tmp_path / "s")
+    assert (Path(out) / "data/x.bin").read_bytes() == BIG and (Path(out) / "notes.txt").is_file()
+    assert not (Path(out) / "fine.txt").exists()

@@ -264,23 +264,33 @@ def push_dataset(
         The dataset's URL on the Hub. LeRobot also tags the pushed revision ``v3.0``.
 
     Raises:
-        HubError: the dataset does not load locally, or the Hub refused / could not be reached.
-            The local directory is only read.
+        HubError: the dataset does not load locally, its card does not pass the Hub's check,
+            or the Hub refused / could not be reached. The local directory is only read. The
+            card is checked (the Hub's ``validate-yaml``, which ``LeRobotDataset.push_to_hub``
+            reaches only after uploading every data file) before anything is uploaded, and a
+            repo this call created is deleted again when the push fails part-way, so no repo
+            is left without its card and its ``v3.0`` tag.
     """
     root = Path(root) if root is not None else default_root(repo_id)
     dataset = _load_local(repo_id, root)
     card = build_dataset_card(dataset.meta, repo_id, provenance)
+    card_tags = CARD_TAGS + list(tags or [])
     _prepare_client()
+    api = HfApi()
+    try:
+        _check_card(dataset, repo_id, card_tags, license, card)
+        created = not api.repo_exists(repo_id, repo_type="dataset")
+    except _FAILURES as err:
+        raise HubError(_describe(err, repo_id, branch)) from err
     try:
         if branch:
             # LeRobot branches off its own revision ("v3.0"), which a new repo lacks: branch
             # off main first, so LeRobot's create_branch(exist_ok=True) finds it in place.
-            api = HfApi()
             api.create_repo(repo_id, repo_type="dataset", private=private, exist_ok=True)
             api.create_branch(repo_id, branch=branch, repo_type="dataset", exist_ok=True)
         dataset.push_to_hub(
             branch=branch,
-            tags=CARD_TAGS + list(tags or []),
+            tags=card_tags,
             license=license,
             push_videos=push_videos,
             private=private,
@@ -288,10 +298,34 @@ def push_dataset(
             dataset_description=card,
         )
         if private:
-            HfApi().update_repo_settings(repo_id, private=True, repo_type="dataset")
+            api.update_repo_settings(repo_id, private=True, repo_type="dataset")
     except _FAILURES as err:
-        raise HubError(_describe(err, repo_id, branch)) from err
+        message = _describe(err, repo_id, branch)
+        if not created:
+            message += "; the repo existed before and keeps what was uploaded: push again"
+        else:
+            with contextlib.suppress(*_FAILURES):
+                api.delete_repo(repo_id, repo_type="dataset", missing_ok=True)
+                message += "; the half-pushed repo was deleted"
+        raise HubError(message) from err
     return f"{constants.ENDPOINT}/datasets/{repo_id}"
+
+
+def _check_card(
+    dataset: LeRobotDataset, repo_id: str, tags: list[str], license: str, description: str
+) -> None:
+    """Validate the card ``LeRobotDataset.push_to_hub`` will write, the way its upload will
+    (``RepoCard.validate``: the Hub's ``validate-yaml``, on loopback when the Hub is)."""
+    from lerobot.datasets.utils import create_lerobot_dataset_card
+
+    card = create_lerobot_dataset_card(
+        tags=tags,
+        dataset_info=dataset.meta.info,
+        license=license,
+        repo_id=repo_id,
+        dataset_description=description,
+    )
+    card.validate(repo_type="dataset")
 
 
 def _verify(dataset: LeRobotDataset) -> None:

@@ -3,8 +3,8 @@
 The real ``huggingface_hub`` client (and LeRobot on top of it) talks to this server in tests and
 in offline labs: set ``HF_ENDPOINT`` to :attr:`HubServer.url`, ``HF_HUB_DISABLE_XET=1`` and any
 ``HF_TOKEN``. It implements the part of the Hub's HTTP API that ``LeRobotDataset.push_to_hub``,
-``snapshot_download``, ``hf_hub_download`` and LeRobot's versioned pulls use: repo create/settings/
-info, preupload, the git-LFS batch API with single-part PUT uploads, ndjson commits,
+``snapshot_download``, ``hf_hub_download`` and LeRobot's versioned pulls use: repo create/delete/
+settings/info, preupload, the git-LFS batch API with single-part PUT uploads, ndjson commits,
 branches, tags, refs, commit history, tree listings, paths-info, YAML validation and ``resolve``
 downloads with ``Range`` support.
 
@@ -30,6 +30,7 @@ import hashlib
 import json
 import os
 import re
+import shutil
 import tempfile
 import threading
 import time
@@ -84,6 +85,13 @@ def _write_json(path: Path, obj: Any) -> None:
     tmp = path.with_name(f".{path.name}.{threading.get_ident()}.tmp")
     tmp.write_text(json.dumps(obj, indent=1, sort_keys=True))
     os.replace(tmp, path)
+
+
+def _check_repo_path(path: str) -> None:
+    """Refuse a commit path the real Hub refuses: empty, absolute (a leading ``/``) or with a
+    ``..`` segment; stored, it would make every download of the repo fail."""
+    if not path or path.startswith("/") or ".." in path.split("/"):
+        raise HubRequestError(400, f"Invalid path in commit: {path!r} (no leading '/', no '..')")
 
 
 class HubStore:
@@ -141,6 +149,10 @@ class HubStore:
     def save_repo(self, repo_type: str, repo_id: str, repo: dict[str, Any]) -> None:
         """Persist a repo record."""
         _write_json(self._dir(repo_type, repo_id) / "repo.json", repo)
+
+    def delete_repo(self, repo_type: str, repo_id: str) -> None:
+        """Remove a repo's record and commits (its blobs stay: other repos may share them)."""
+        shutil.rmtree(self._dir(repo_type, repo_id))
 
     def load_commit(self, repo_type: str, repo_id: str, sha: str) -> dict[str, Any]:
         """A commit manifest by its full sha."""
@@ -339,6 +351,8 @@ class _Handler(BaseHTTPRequestHandler):
             return "/api/validate-yaml", self._validate_yaml()
         if s[:3] == ["api", "repos", "create"] and m == "POST":
             return "/api/repos/create", self._create_repo()
+        if s[:3] == ["api", "repos", "delete"] and m == "DELETE":
+            return "/api/repos/delete", self._delete_repo()
         if s[0] == "api" and len(s) >= 4 and s[1] in API_TYPES:
             return self._route_api(API_TYPES[s[1]], f"{unquote(s[2])}/{unquote(s[3])}", s[4:])
         if s[0] == "lfs-upload" and len(s) == 2 and m == "PUT":
@@ -417,6 +431,14 @@ class _Handler(BaseHTTPRequestHandler):
                 {"private": private, "createdAt": _now(), "branches": {"main": sha}, "tags": {}},
             )
         return 200, {"url": url, "name": repo_id, "id": repo_id}
+
+    def _delete_repo(self) -> tuple[int, Any]:
+        repo_type, repo_id = self._repo_id_from_body(self._json_body())
+        store = self.server.store
+        with store.lock:
+            self._repo(repo_type, repo_id, write=True)  # 401 / 404 as the Hub answers
+            store.delete_repo(repo_type, repo_id)
+        return 200, {}
 
     def _settings(self, repo_type: str, repo_id: str) -> tuple[int, Any]:
         body = self._json_body()
@@ -533,6 +555,10 @@ class _Handler(BaseHTTPRequestHandler):
 
     def _commit(self, repo_type: str, repo_id: str, rev: str) -> tuple[int, Any]:
         raw = self._body()
+        for line in raw.splitlines():  # every path first: a refused commit changes nothing
+            item = json.loads(line) if line.strip() else {}
+            if item.get("key") in ("file", "lfsFile", "deletedFile", "deletedFolder"):
+                _check_repo_path(str(item["value"].get("path", "")))
         store = self.server.store
         if self.query.get("create_pr", ["0"])[0] not in ("0", ""):
             raise HubRequestError(400, "pull requests are not supported by this Hub")
