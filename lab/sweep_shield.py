@@ -34,6 +34,7 @@ from lab.shield_sweep import (
     write_outputs,
 )
 from uav_lerobot.cli_args import comma_list
+from uav_lerobot.envs.registration import TIME_LIMIT_S
 
 
 @dataclass
@@ -59,7 +60,7 @@ class SweepConfig:
     # Room to turn in place (m); "off" leaves the rule off.
     turn_rooms: str = "off,0,0.05"
     # Episode time limit (s of sim time).
-    time_limit_s: float = 1500.0
+    time_limit_s: float = TIME_LIMIT_S
     # uav-eval's base seed (the same in every setting, so the runs pair start for start).
     seed: int = 0
     # uav-eval worker processes.

@@ -56,9 +56,7 @@ def seeds(root: Path) -> list[int]:
 
 
 def test_help_explains_every_option(capsys: pytest.CaptureFixture[str]) -> None:
-    with pytest.raises(SystemExit) as exit_info:
-        main(["--help"])
-    assert exit_info.value.code == 0
+    assert main(["--help"]) == 0
     out = capsys.readouterr().out
     for option in (
         "expert",
@@ -75,6 +73,8 @@ def test_help_explains_every_option(capsys: pytest.CaptureFixture[str]) -> None:
         "task",
         "recipe",
         "progress",
+        "shield.margin",
+        "shield.turn_steps",
     ):
         assert f"--{option} " in out, option
     for word in (

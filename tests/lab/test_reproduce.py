@@ -129,7 +129,7 @@ def test_the_shielded_stage_on_the_full_preset_runs_the_readmes_best_evaluation(
     shield = ["--shield.margin=0.1", "--shield.turn_steps=12"]
     shield += ["--shield.held_turn=0.15", "--shield.turn_room=0.0"]
     assert best[: 1 + len(shield)] == [f"--policy.path={bc_sac}", *shield]
-    assert "--scenes=test_A,test_B,test_C" in best and "--time_limit_s=1500.0" in best
+    assert "--scene=test_A,test_B,test_C" in best and "--time_limit_s=1500.0" in best
     assert not any(flag.startswith("--starts") for flag in best)  # every start: 60 per scene
     bc = tmp_path / "shielded/bc/train/checkpoints/last/pretrained_model"
     assert evals["eval_bc_turn_room"][: 1 + len(shield)] == [f"--policy.path={bc}", *shield]
@@ -187,7 +187,7 @@ def test_the_shielded_stage_chooses_its_shield_on_validation_floors_for_the_test
     bc = tmp_path / "shielded/bc/train/checkpoints/last/pretrained_model"
     for name, policy in (("eval_bc_sac_validated", bc_sac), ("eval_bc_validated", bc)):
         assert evals[name][: 1 + len(chosen)] == [f"--policy.path={policy}", *chosen]
-        assert "--scenes=test_A,test_B,test_C" in evals[name]
+        assert "--scene=test_A,test_B,test_C" in evals[name]
     order = [Path(c[-1].removeprefix("--output_dir=")).name for c in commands]
     assert (
         order.index("turn_steps")
@@ -383,4 +383,4 @@ def _check_shielded_recipe(out: Path) -> None:
     assert (chosen.held_turn, chosen.turn_room) == (winner.held_turn, winner.turn_room)
     for name in ("eval_bc_validated", "eval_bc_sac_validated"):
         config = json.loads((out / name / "results.json").read_text())["config"]
-        assert chosen.matches(config) and config["scenes"] == "tiny"
+        assert chosen.matches(config) and config["scene"] == "tiny"

@@ -8,11 +8,13 @@ from reference import fly
 from rrd_read import column, entity_rows, frames, scalars
 
 from uav_lerobot.data.features import decode_frame
+from uav_lerobot.data.provenance import episode_provenance
 from uav_lerobot.data.recorder import DatasetRecorder, record_episode
 from uav_lerobot.envs.explore_env import ExploreEnv
 from uav_lerobot.mapping.grid import GridSpec
 from uav_lerobot.scenes.catalog import load_scene
 from uav_lerobot.viz.cli import main
+from uav_lerobot.viz.playback import dataset_episode
 from uav_lerobot.viz.rollout import make_pilot
 
 REPO = "local/viz_playback"
@@ -69,6 +71,11 @@ def test_playback_matches_the_recorded_episode(dataset: Path, episode0: Path) ->
     _, texts = column(episode0, "/events", "TextLog:text")
     assert texts[0][0] == f"{REPO} episode 0: reactive on tiny"
     assert texts[-1][0].startswith("episode ended without a terminal state")
+    # The coverage after the last action, which no frame holds, is the recorded final one.
+    (prov,) = [p for p in episode_provenance(dataset) if p["episode_index"] == 0]
+    shown = dataset_episode(REPO, 0, dataset)
+    assert shown.end_coverage == prov["final_coverage"] >= round(shown.coverage[-1], 6)
+    assert texts[-2][0] == f"end coverage {prov['final_coverage']:.1%}"
 
 
 def test_replayed_world_grid_equals_the_envs(episode0: Path) -> None:

@@ -75,11 +75,8 @@ class ShieldConfig:
             raise ValueError(f"--shield.held_turn must be in [0, 1), got {self.held_turn}")
         if self.turn_room is not None and not self.turn_room >= 0:
             raise ValueError(f"--shield.turn_room must be >= 0 m, got {self.turn_room}")
-        if self.margin is None and (self.turn_steps, self.held_turn, self.turn_room) != (
-            0,
-            0.0,
-            None,
-        ):
+        options_set = (self.turn_steps, self.held_turn, self.turn_room) != (0, 0.0, None)
+        if self.margin is None and options_set:
             raise ValueError(
                 "--shield.turn_steps, --shield.held_turn and --shield.turn_room apply to the "
                 "shield: give --shield.margin too"

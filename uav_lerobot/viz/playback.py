@@ -131,11 +131,7 @@ def dataset_episode(
         events=[
             Event(0, "INFO", title),
             *room_events(plan, pose),
+            *([] if final is None else [Event(len(frames), "INFO", f"end coverage {final:.1%}")]),
             *_outcome(len(frames), frames[-1]),
-            *(
-                [Event(len(frames), "INFO", f"end coverage {final:.1%}")]
-                if final is not None
-                else []
-            ),
         ],
     )

@@ -17,6 +17,7 @@ from lerobot_env_uav.features import env_features, env_features_map, observation
 from lerobot_env_uav.wrappers import ScheduleEntry, evaluation_schedule, make_sub_env
 from uav_lerobot.envs import ENV_ID
 from uav_lerobot.envs.observations import resolve_observation_keys
+from uav_lerobot.envs.registration import TIME_LIMIT_S
 from uav_lerobot.sim.spec import DEFAULT_CLOCK
 
 #: The env's policy rate (Hz): sensors and actions at 4 Hz.
@@ -53,7 +54,7 @@ class UavExploreEnvConfig(EnvConfig):
     observations: str = "O4"
     controller: str = "ideal"
     spawn: int | str = "train"
-    time_limit_s: float = 1500.0
+    time_limit_s: float = TIME_LIMIT_S
     fps: int = ENV_FPS
     render_mode: str = "rgb_array"
     render_downscale: int = 2
