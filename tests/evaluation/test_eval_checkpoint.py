@@ -195,7 +195,7 @@ def test_uav_eval_runs_a_checkpoint_policy(evaltest_checkpoint, tmp_path):
     results = json.loads((out / "results.json").read_text())
     assert list(results["results"]) == ["evaltest"]
     assert results["policies"][0]["observations"] == ["occupancy", "depth_line"]
-    assert (out / "visitation" / "uav_evaltest-evaltest__tiny.png").is_file()
+    assert (out / "visitation" / "evaltest__tiny.png").is_file()
 
 
 def test_a_checkpoint_flies_on_one_torch_thread_and_the_caller_keeps_its_own(
