@@ -1,7 +1,7 @@
 """Choose the footprint shield's thresholds on validation floors (``lab/sweep_shield.py``).
 
-The shield's options (``--shield-margin``, ``--shield-turn-steps``, ``--shield-held-turn``,
-``--shield-turn-room``) change what a policy achieves through it, so picking them on the floors
+The shield's options (``--shield.margin``, ``--shield.turn_steps``, ``--shield.held_turn``,
+``--shield.turn_room``) change what a policy achieves through it, so picking them on the floors
 that are then reported makes those numbers optimistic. A sweep runs the real ``uav-eval`` once
 per combination of a grid on floors that are neither training nor test floors (by default
 24 procedural floors, ``gen:301``..``gen:324``), tabulates each setting, compares each one
@@ -36,6 +36,7 @@ from lab.paired import (
 from uav_lerobot.cli_args import comma_list
 from uav_lerobot.evaluation.journal import resume_flags
 from uav_lerobot.evaluation.metrics import EpisodeRecord, format_time
+from uav_lerobot.evaluation.report import recorded_path
 from uav_lerobot.scenes.catalog import TEST_SCENES
 
 #: 24 procedural floors used by no training run, test set or other choice in this project
@@ -64,7 +65,7 @@ def exact_text(x: float) -> str:
 
 @dataclass(frozen=True)
 class ShieldSetting:
-    """One combination of the shield's thresholds (``uav-eval``'s ``--shield-*`` flags)."""
+    """One combination of the shield's thresholds (``uav-eval``'s ``--shield.*`` flags)."""
 
     margin: float
     turn_steps: int
@@ -85,26 +86,33 @@ class ShieldSetting:
     def eval_flags(self) -> list[str]:
         """The ``uav-eval`` flags that fly a policy through this shield."""
         flags = [
-            "--shield=true",
-            f"--shield-margin={exact_text(self.margin)}",
-            f"--shield-turn-steps={self.turn_steps}",
-            f"--shield-held-turn={exact_text(self.held_turn)}",
+            f"--shield.margin={exact_text(self.margin)}",
+            f"--shield.turn_steps={self.turn_steps}",
+            f"--shield.held_turn={exact_text(self.held_turn)}",
         ]
         if self.turn_room is not None:
-            flags.append(f"--shield-turn-room={exact_text(self.turn_room)}")
+            flags.append(f"--shield.turn_room={exact_text(self.turn_room)}")
         return flags
 
     def matches(self, config: dict[str, Any]) -> bool:
-        """Whether a ``results.json`` configuration flew this shield."""
-        return bool(config.get("shield")) and (
-            math.isclose(config["shield_margin"], self.margin)
-            and config["shield_turn_steps"] == self.turn_steps
-            and math.isclose(config["shield_held_turn"], self.held_turn)
+        """Whether a ``results.json`` configuration flew this shield: its ``shield`` section,
+        or the flat ``shield_*`` flags of results written before that section existed."""
+        shield = config.get("shield")
+        if not isinstance(shield, dict):
+            if not shield:
+                return False
+            shield = {k: config[f"shield_{k}"] for k in ("margin", "turn_steps", "held_turn")}
+            shield["turn_room"] = config["shield_turn_room"]
+        return (
+            shield["margin"] is not None
+            and math.isclose(shield["margin"], self.margin)
+            and shield["turn_steps"] == self.turn_steps
+            and math.isclose(shield["held_turn"], self.held_turn)
             and (
-                config["shield_turn_room"] is None
+                shield["turn_room"] is None
                 if self.turn_room is None
-                else config["shield_turn_room"] is not None
-                and math.isclose(config["shield_turn_room"], self.turn_room)
+                else shield["turn_room"] is not None
+                and math.isclose(shield["turn_room"], self.turn_room)
             )
         )
 
@@ -163,7 +171,7 @@ class SweepRun:
             str(Path(sys.executable).parent / "uav-eval"),
             *self.policy_flags,
             *setting.eval_flags(),
-            f"--scenes={','.join(self.scenes)}",
+            f"--scene={','.join(self.scenes)}",
             f"--starts={self.starts}",
             f"--time_limit_s={exact_text(self.time_limit_s)}",
             f"--seed={self.seed}",
@@ -182,14 +190,17 @@ class SweepRun:
         data = json.loads(results.read_text())
         config = data["config"]
         expected = {
-            "scenes": ",".join(self.scenes),
+            "scene": ",".join(self.scenes),
             "starts": self.starts,
             "time_limit_s": self.time_limit_s,
             "seed": self.seed,
         }
+        config = {"scene": config.get("scenes"), **config}  # results.json before --scene
         differing = [k for k, v in expected.items() if config.get(k) != v]
         policy = config["policy"]
-        given = [f"--policy.path={policy['path']}"] if policy["path"] else []
+        given = (
+            [f"--policy.path={recorded_path(results, policy['path'])}"] if policy["path"] else []
+        )
         given += [f"--policy.name={policy['name']}"] if policy["name"] else []
         if sorted(given) != sorted(_canonical(self.policy_flags)):
             differing.append("policy")
@@ -204,7 +215,13 @@ class SweepRun:
 
 
 def _canonical(policy_flags: Sequence[str]) -> list[str]:
-    return [f.replace("--policy=", "--policy.name=", 1) for f in policy_flags]
+    """The policy flags as a run's configuration records them, checkpoint paths resolved."""
+    out = []
+    for flag in policy_flags:
+        if flag.startswith("--policy.path="):
+            flag = f"--policy.path={Path(flag.split('=', 1)[1]).resolve()}"
+        out.append(flag.replace("--policy=", "--policy.name=", 1))
+    return out
 
 
 def run_setting(run: SweepRun, setting: ShieldSetting, out: Path) -> bool:

@@ -5,7 +5,7 @@ ones it gave up, so two states that look alike to a policy can get different lab
 keeps no state between steps. It reads the drone's world grid only inside the
 ``radius`` (4.5 m) disk around the drone, which the policy's 9.6 m egocentric crop always
 contains, plus the pose and the live depth line, so its labels are a function of what an O4
-policy sees (up to the crop's rotation and resampling). Each step (docs/dagger.md, session 7):
+policy sees (up to the crop's rotation and resampling). Each step (docs/window_pilot.md):
 
 1. **Look.** When the disk holds a frontier: a simulated 360° scan over the disk
    (:func:`sure_gain`), where a ray that meets an UNKNOWN cell before any OCCUPIED one would
@@ -50,7 +50,7 @@ from uav_lerobot.experts.planning import (
     viewpoints,
     wavefront,
 )
-from uav_lerobot.experts.shield import FootprintShield, ShieldConfig
+from uav_lerobot.experts.shield import GUARD_MARGIN, FootprintShield, ShieldConfig
 from uav_lerobot.mapping.cells import CellState, MapClass
 
 if TYPE_CHECKING:
@@ -83,7 +83,8 @@ class WindowPilotConfig:
     lane_margin: float = 0.03  # depth-line speed cap, as the frontier expert's
     stop_margin: float = 0.10
     reaction_time: float = 0.8
-    shield: ShieldConfig = field(default_factory=ShieldConfig)  # the footprint guard (step 4)
+    # the footprint guard (step 4)
+    shield: ShieldConfig = field(default_factory=lambda: ShieldConfig(margin=GUARD_MARGIN))
 
 
 def frontier_cells(states: np.ndarray, unseeable: np.ndarray, min_cluster: int = 3) -> np.ndarray:
