@@ -97,3 +97,36 @@ def test_bad_exports_and_files_are_refused_in_one_line(
         actor.check_observations("O6")
     with pytest.raises(ExportError, match="needs 'semantic_line'"):
         actor.act({"occupancy": np.zeros((64, 64), np.uint8), "depth_line": np.ones(64, "f4")})
+
+
+def test_uav_eval_flies_the_onnx_file_as_it_flies_the_checkpoint(
+    tmp_path: Path, make_bc_checkpoint
+) -> None:
+    import csv
+
+    from uav_lerobot.evaluation.cli import main as uav_eval
+
+    checkpoint = make_bc_checkpoint("O4", tmp_path / "bc")
+    onnx_file = export_onnx(checkpoint, tmp_path / "bc_policy.onnx")
+    out = tmp_path / "eval"
+    args = [
+        f"--policy.path={checkpoint}",
+        f"--policy.onnx={onnx_file}",
+        "--label=torch",
+        "--scene=tiny",
+        "--starts=3",
+        "--time-limit-s=30",
+        "--workers=1",
+        "--progress=false",
+        f"--output-dir={out}",
+    ]
+    assert uav_eval(args) == 0
+    with (out / "episodes.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    by_policy: dict[str, list[float]] = {}
+    for row in rows:
+        by_policy.setdefault(row["policy"], []).append(float(row["coverage"]))
+    assert set(by_policy) == {"torch", "bc_policy.onnx"}
+    assert len(by_policy["torch"]) == 3
+    for torch_cov, onnx_cov in zip(by_policy["torch"], by_policy["bc_policy.onnx"], strict=True):
+        assert abs(torch_cov - onnx_cov) <= 0.1  # coverage in %: the same flights

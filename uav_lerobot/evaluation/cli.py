@@ -24,7 +24,7 @@ from uav_lerobot.evaluation.journal import JournalError
 from uav_lerobot.evaluation.pipeline import evaluate, write_outputs
 from uav_lerobot.evaluation.report import RESULTS_MD
 
-_JOINED = ("policy.name", "policy.path", "label")
+_JOINED = ("policy.name", "policy.path", "policy.onnx", "label")
 #: What ``--help`` says of the section flags.
 SECTIONS = {
     "policy": "built-in baselines, short for --policy.name (frontier, window_frontier, random)",

@@ -30,6 +30,9 @@ class PolicyArgs:
     # LeRobot checkpoint folder(s) (`pretrained_model/` of type uav_bc or uav_sac); repeat the
     # flag or comma-separate to compare several.
     path: str | None = None
+    # ONNX file(s) written by uav-export, flown with onnxruntime (labelled <file stem>.onnx);
+    # repeat the flag or comma-separate for several.
+    onnx: str | None = None
 
 
 @dataclass
@@ -176,14 +179,16 @@ def plan_evaluation(cfg: EvalConfig) -> EvalPlan:
         )
     names = comma_list(cfg.policy.name)
     paths = comma_list(cfg.policy.path)
+    onnx_files = comma_list(cfg.policy.onnx)
     policies = resolve_policies(
-        names or ([] if paths else ["frontier"]),
+        names or ([] if paths or onnx_files else ["frontier"]),
         paths,
         cfg.observations,
         cfg.frontier_mode,
         shield=cfg.shield if cfg.shield.on else None,
         sample_actions=cfg.sample_actions,
         labels=comma_list(cfg.label),
+        onnx_files=onnx_files,
     )
     scene_files: dict[str, str] = {}
     starts = {}

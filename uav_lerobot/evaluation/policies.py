@@ -41,10 +41,10 @@ class PolicySpec:
     """One evaluated policy: its label in the outputs, kind and env observation keys."""
 
     name: str
-    kind: str  # "frontier", "window_frontier", "random" or "checkpoint"
+    kind: str  # "frontier", "window_frontier", "random", "checkpoint" or "onnx"
     observations: tuple[str, ...]
     mode: str | None = None  # frontier expert mode
-    path: str | None = None  # checkpoint directory
+    path: str | None = None  # checkpoint directory or ONNX file
     policy_type: str | None = None  # checkpoint config.json "type"
     shield: ShieldConfig | None = None  # flown through this footprint shield (shield_wrapper)
     sample_actions: bool = False  # a checkpoint's actions drawn from its distribution
@@ -61,6 +61,21 @@ class RandomPilot(ScriptedPilot):
     def act(self, env: ExploreEnv, obs: dict[str, np.ndarray]) -> np.ndarray:
         """A fresh uniform action; ignores the observation."""
         return self._rng.uniform((0.0, -1.0), (1.0, 1.0)).astype(np.float32)
+
+
+class OnnxPilot(ScriptedPilot):
+    """An ``uav-export`` ONNX file flown with onnxruntime (one thread, deterministic)."""
+
+    kind = "onnx"
+
+    def __init__(self, path: str | Path) -> None:
+        from uav_lerobot.export.onnx_actor import OnnxActor
+
+        self.actor = OnnxActor(path)
+
+    def act(self, env: ExploreEnv, obs: dict[str, np.ndarray]) -> np.ndarray:
+        """The file's action for the env observation ``obs``."""
+        return self.actor.act(obs).astype(np.float32)
 
 
 def shield_label(shield: ShieldConfig) -> str:
@@ -88,6 +103,7 @@ def resolve_policies(
     shield: ShieldConfig | None = None,
     sample_actions: bool = False,
     labels: Sequence[str] = (),
+    onnx_files: Sequence[str] = (),
 ) -> list[PolicySpec]:
     """Specs for built-in baselines ``names`` then checkpoints ``paths``, with unique labels.
 
@@ -100,9 +116,10 @@ def resolve_policies(
     else by :func:`~uav_lerobot.evaluation.checkpoint.default_label` (``bc``, ``sac``,
     ``bc_sac``); a repeated label gets ``#2``, ``#3``... Raises ``ValueError`` for unknown
     baselines or modes, unreadable checkpoints or unsupported policy types, more labels than
-    checkpoints, and when nothing is given.
+    checkpoints, and when nothing is given. ``onnx_files`` (``uav-export`` files) fly with
+    onnxruntime, labelled ``<file stem>.onnx``, on the observation set they were exported for.
     """
-    if not names and not paths:
+    if not names and not paths and not onnx_files:
         raise ValueError("no policy given: use --policy=frontier,random and/or --policy.path=DIR")
     if len(labels) > len(paths):
         raise ValueError(
@@ -143,6 +160,19 @@ def resolve_policies(
                 path=str(path),
                 policy_type=policy_type,
                 sample_actions=sample_actions,
+            )
+        )
+    for raw in onnx_files:
+        from uav_lerobot.export.onnx_actor import OnnxActor
+
+        actor = OnnxActor(raw)  # an unreadable file fails the plan, not a worker mid-run
+        specs.append(
+            PolicySpec(
+                name=f"{Path(raw).stem}.onnx",
+                kind="onnx",
+                observations=resolve_observation_keys(actor.observations),
+                path=str(raw),
+                policy_type=actor.metadata["policy_type"],
             )
         )
     if shield is not None:
@@ -186,4 +216,7 @@ def make_pilot_factory(spec: PolicySpec, device: str = "cpu") -> PilotFactory:
             return pilot
 
         return reseeded
+    if spec.kind == "onnx":
+        pilot = OnnxPilot(spec.path)
+        return lambda seed: pilot
     raise ValueError(f"unknown policy kind {spec.kind!r}")

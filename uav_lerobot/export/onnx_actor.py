@@ -12,6 +12,7 @@ observations the file was not exported for.
 from __future__ import annotations
 
 import json
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -150,16 +151,18 @@ def export_onnx(checkpoint: str | Path, out: str | Path, opset: int = 17) -> Pat
     example = tuple(torch.from_numpy(a) for a in example_inputs(observations, batch=2))
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(out.name + ".tmp")
-    torch.onnx.export(
-        module,
-        example,
-        str(tmp),
-        input_names=names,
-        output_names=[ACTION_NAME],
-        dynamic_axes={n: {0: "batch"} for n in [*names, ACTION_NAME]},
-        opset_version=opset,
-        dynamo=False,
-    )
+    with warnings.catch_warnings():  # the TorchScript exporter needs no onnxscript; it says
+        warnings.simplefilter("ignore", DeprecationWarning)  # it is the legacy one
+        torch.onnx.export(
+            module,
+            example,
+            str(tmp),
+            input_names=names,
+            output_names=[ACTION_NAME],
+            dynamic_axes={n: {0: "batch"} for n in [*names, ACTION_NAME]},
+            opset_version=opset,
+            dynamo=False,
+        )
     model = onnx.load(str(tmp))
     metadata = {
         "policy_type": policy_type,
