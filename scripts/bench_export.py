@@ -21,21 +21,6 @@ from pathlib import Path
 import numpy as np
 
 
-def _observations(observations: str, steps: int) -> list[dict[str, np.ndarray]]:
-    from uav_lerobot.envs.explore_env import ExploreEnv
-
-    env = ExploreEnv(scene="train_1", observations=observations)
-    rng = np.random.default_rng(0)
-    obs, _ = env.reset(seed=0)
-    frames = []
-    while len(frames) < steps:
-        frames.append(obs)
-        obs, _, terminated, truncated, _ = env.step(rng.uniform([0, -1], [1, 1]).astype("f4"))
-        if terminated or truncated:
-            obs, _ = env.reset(seed=len(frames))
-    return frames
-
-
 def _new_checkpoint(folder: Path) -> Path:
     """A freshly initialised O4 ``uav_bc`` checkpoint of the default network."""
     import torch
@@ -77,7 +62,7 @@ def main(argv: list[str] | None = None) -> None:
     import torch
 
     from uav_lerobot.evaluation.checkpoint import load_checkpoint_pilot
-    from uav_lerobot.export.onnx_actor import OnnxActor, export_onnx
+    from uav_lerobot.export.onnx_actor import OnnxActor, export_onnx, random_flight
 
     torch.set_num_threads(1)
     with tempfile.TemporaryDirectory() as tmp:
@@ -85,7 +70,7 @@ def main(argv: list[str] | None = None) -> None:
         onnx_file = export_onnx(checkpoint, Path(tmp) / "policy.onnx")
         pilot = load_checkpoint_pilot(checkpoint)
         actor = OnnxActor(onnx_file, threads=1)
-        frames = _observations(actor.observations, args.steps)
+        frames = random_flight(actor.observations, args.steps)
         torch_ms, torch_actions = _latencies(lambda o: pilot.act(None, o), frames)
         onnx_ms, onnx_actions = _latencies(actor.act, frames)
     print(

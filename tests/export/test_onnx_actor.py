@@ -9,24 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from uav_lerobot.envs.explore_env import ExploreEnv
 from uav_lerobot.evaluation.checkpoint import load_checkpoint_pilot
 from uav_lerobot.export import cli
-from uav_lerobot.export.onnx_actor import ExportError, OnnxActor, export_onnx
-
-
-def _flight(observations: str, steps: int = 200) -> list[dict[str, np.ndarray]]:
-    """Observations of a random flight on train_1 (episodes restart when they end)."""
-    env = ExploreEnv(scene="train_1", observations=observations)
-    rng = np.random.default_rng(4)
-    obs, _ = env.reset(seed=4)
-    frames = []
-    while len(frames) < steps:
-        frames.append(obs)
-        obs, _, terminated, truncated, _ = env.step(rng.uniform([0, -1], [1, 1]).astype("f4"))
-        if terminated or truncated:
-            obs, _ = env.reset(seed=len(frames))
-    return frames
+from uav_lerobot.export.onnx_actor import ExportError, OnnxActor, export_onnx, random_flight
 
 
 @pytest.mark.parametrize(
@@ -40,7 +25,7 @@ def test_the_onnx_actor_flies_the_torch_policys_actions(
     assert cli.main([f"--policy.path={checkpoint}", f"--out={tmp_path / 'p.onnx'}"]) == 0
     actor = OnnxActor(tmp_path / "p.onnx")
     pilot = load_checkpoint_pilot(checkpoint)
-    frames = _flight(observations)
+    frames = random_flight(observations, 200, seed=4)
     batch = {k: np.stack([f[k] for f in frames]) for k in frames[0]}
     expected = np.stack([pilot.act(None, f) for f in frames])
     assert np.abs(actor.act_batch(batch) - expected).max() <= 1e-4
@@ -84,8 +69,9 @@ def test_bad_exports_and_files_are_refused_in_one_line(
     assert "policy type 'act'" in err and "\n" not in err and not (tmp_path / "x.onnx").exists()
     assert cli.main([f"--policy.path={tmp_path / 'missing'}", "--out=x.onnx"]) == 2
     assert "is not a directory" in capsys.readouterr().err
-    assert cli.main([f"--policy.path={other}", "--out=policy.txt"]) == 2
-    assert "must end in .onnx" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as usage:
+        cli.main([f"--policy.path={other}", "--out=policy.txt"])
+    assert usage.value.code == 2 and "must end in .onnx" in capsys.readouterr().err
 
     garbage = tmp_path / "garbage.onnx"
     garbage.write_bytes(b"not a model")

@@ -51,14 +51,8 @@ class ExportConfig:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``uav-export``; returns the exit status."""
-    import draccus
-
-    try:
-        cfg = parse_config(ExportConfig, sys.argv[1:] if argv is None else argv, prog=PROG)
-    except (ValueError, draccus.utils.ParsingError) as err:
-        cause = err.__cause__ if isinstance(err, draccus.utils.ParsingError) else None
-        print(f"{PROG}: error: {cause or err}", file=sys.stderr)
-        return 2
+    # A bad flag ends the program here: one error line, exit status 2 (cli_args.parse_config).
+    cfg = parse_config(ExportConfig, sys.argv[1:] if argv is None else argv, prog=PROG)
     from uav_lerobot.export.onnx_actor import export_onnx
 
     try:

@@ -125,6 +125,26 @@ def example_inputs(observations: str, batch: int = 1, seed: int = 0) -> list[np.
     return [np.stack([space[n].sample() for _ in range(batch)]) for n in names]
 
 
+def random_flight(
+    observations: str, steps: int, scene: str = "train_1", seed: int = 0
+) -> list[dict[str, np.ndarray]]:
+    """``steps`` env observations of a uniformly random flight on ``scene`` (a new episode
+    when one ends): real inputs to check and time an exported file on."""
+    from uav_lerobot.envs.explore_env import ExploreEnv
+
+    env = ExploreEnv(scene=scene, observations=observations)
+    rng = np.random.default_rng(seed)
+    obs, _ = env.reset(seed=seed)
+    frames = []
+    while len(frames) < steps:
+        frames.append(obs)
+        action = rng.uniform([0.0, -1.0], [1.0, 1.0]).astype(np.float32)
+        obs, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            obs, _ = env.reset(seed=seed + len(frames))
+    return frames
+
+
 def export_onnx(checkpoint: str | Path, out: str | Path, opset: int = 17) -> Path:
     """Write the deterministic actor of the ``uav_bc`` / ``uav_sac`` checkpoint folder
     ``checkpoint`` to ``out`` (see the module docstring); returns ``out``. Raises
