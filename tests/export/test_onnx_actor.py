@@ -116,3 +116,21 @@ def test_uav_eval_flies_the_onnx_file_as_it_flies_the_checkpoint(
     assert len(by_policy["torch"]) == 3
     for torch_cov, onnx_cov in zip(by_policy["torch"], by_policy["bc_policy.onnx"], strict=True):
         assert abs(torch_cov - onnx_cov) <= 0.1  # coverage in %: the same flights
+
+
+def test_a_uav_sac_checkpoint_exports_its_actor(tmp_path: Path) -> None:
+    import torch
+
+    from uav_lerobot.rl.policy import new_policy
+
+    torch.manual_seed(2)
+    bundle = new_policy("O4", 0.2, critic_layer_norm=False, network={})
+    for part in (bundle.policy, bundle.preprocessor, bundle.postprocessor):
+        part.save_pretrained(tmp_path / "sac")
+    actor = OnnxActor(export_onnx(tmp_path / "sac", tmp_path / "sac.onnx"))
+    assert actor.metadata["policy_type"] == "uav_sac"
+    pilot = load_checkpoint_pilot(tmp_path / "sac")
+    frames = random_flight("O4", 50, seed=9)
+    batch = {k: np.stack([f[k] for f in frames]) for k in frames[0]}
+    expected = np.stack([pilot.act(None, f) for f in frames])
+    assert np.abs(actor.act_batch(batch) - expected).max() <= 1e-4
