@@ -17,9 +17,9 @@ Both sides update on the same transitions from the real env (train_1), batch 256
   features stored in the replay buffer: the MLP heads alone).
 
 The three alternate in rounds and each rate is the median over rounds, so a change of load on
-the machine meets all of them. Then it measures collection (8 envs, this process + 1 worker, the policy
-sampling actions) and projects the wall time of 1M env steps at ``uav-finetune``'s default
-update-to-data ratio: ``1M / collection rate + 1M x ratio / update rate``. ``--json=FILE``
+the machine meets all of them. Then it measures collection (8 envs, this process + 1 worker,
+the policy sampling actions) and projects the wall time of 1M env steps at ``uav-finetune``'s
+default update-to-data ratio: ``1M / collection rate + 1M x ratio / update rate``. ``--json=FILE``
 writes the figures for machines to read.
 """
 
@@ -143,7 +143,12 @@ def device_name(device: str) -> str:
     """``cpu (x86_64, 2 cores)`` or the GPU's name."""
     if device.startswith("cuda"):
         return f"{device} ({torch.cuda.get_device_name(torch.device(device))})"
-    return f"cpu ({platform.machine()}, {os.cpu_count()} cores, {platform.processor() or '?'})"
+    model = platform.processor()
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.exists():
+        names = [line for line in cpuinfo.read_text().splitlines() if line.startswith("model name")]
+        model = names[0].split(":", 1)[1].strip() if names else model
+    return f"cpu ({model or platform.machine()}, {os.cpu_count()} cores)"
 
 
 def main(argv: list[str] | None = None) -> dict:
