@@ -53,6 +53,10 @@ from uav_lerobot.data.features import DEPTH_KEY, SEMANTIC_KEY
 from uav_lerobot.data.provenance import read_sidecar
 from uav_lerobot.evaluation.journal import resume_flags
 
+#: The network the committed results were trained with (the thesis's layout: a ConvNeXt with
+#: average pooling, the 1-D inputs as they are, the critics with encoders of their own), so a
+#: rerun reproduces them; uav_bc and uav-finetune default to the cheaper shared CNN.
+THESIS_NETWORK = ("--policy.encoder=convnext_gap", "--policy.flat_features=0")
 BIN = Path(sys.executable).parent
 #: The checkout whose ``datasets/`` holds the presets' recipe files (found from any working
 #: directory).
@@ -393,6 +397,7 @@ class Reproduction:
         last = out / "train/checkpoints/last/pretrained_model"
         fresh = [
             "--policy.type=uav_bc",
+            *THESIS_NETWORK,
             *flags,
             "--dataset.use_imagenet_stats=false",
             f"--batch_size={p.bc_batch}",
@@ -468,6 +473,8 @@ class Reproduction:
             lambda: run(
                 [
                     BIN / "uav-finetune",
+                    *THESIS_NETWORK,
+                    "--policy.shared_encoder=false",
                     *flags,
                     f"--env.scene={p.train_scenes}",
                     f"--updates_per_step={p.rl_updates_per_step}",

@@ -10,6 +10,7 @@ from pathlib import Path
 import draccus
 import pytest
 from hypothesis import given
+from hypothesis import settings as hypothesis_settings
 from hypothesis import strategies as st
 
 from lab.shield_sweep import (
@@ -43,6 +44,7 @@ def _parsed(setting: ShieldSetting) -> EvalConfig:
     return draccus.parse(EvalConfig, args=normalize_argv(args))
 
 
+@hypothesis_settings(deadline=None)  # each example plans an evaluation: slow on a busy machine
 @given(settings)
 def test_the_flags_of_a_setting_fly_exactly_that_shield(setting: ShieldSetting) -> None:
     cfg = _parsed(setting)
@@ -57,6 +59,7 @@ def test_the_flags_of_a_setting_fly_exactly_that_shield(setting: ShieldSetting) 
     assert setting.matches(cfg.to_dict())
 
 
+@hypothesis_settings(deadline=None)
 @given(settings, settings)
 def test_two_settings_share_a_label_only_when_they_are_equal(a, b) -> None:
     assert (a.label == b.label) == (a == b)

@@ -38,6 +38,9 @@ class PolicySection:
     # Image encoder of a new policy (from scratch): cnn (the default, ~10x cheaper updates) or
     # convnext_gap (the thesis's ConvNeXt); a checkpoint brings its own.
     encoder: str = "cnn"
+    # Width of the linear projection of a new policy's 1-D inputs (0: concatenated as they
+    # are, the thesis's layout); a checkpoint brings its own.
+    flat_features: int = 64
     # Critics reading the actor's encoder (DrQ-v2 layout: one encoder pass with backward per
     # update) instead of their own; for a new policy or a new critic on a uav_bc checkpoint.
     shared_encoder: bool = True
@@ -254,6 +257,10 @@ class FinetuneConfig:
             value = getattr(self, name)
             if value is not None and not value > 0:
                 raise ValueError(f"--{name} must be > 0, got {value}")
+        if self.policy.flat_features < 0:
+            raise ValueError(
+                f"--policy.flat_features must be >= 0, got {self.policy.flat_features}"
+            )
         if not self.reward_scale > 0:
             raise ValueError(f"--reward_scale must be > 0, got {self.reward_scale}")
         if not self.updates_per_step > 0:

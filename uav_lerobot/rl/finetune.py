@@ -335,6 +335,7 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
                     layer_norm,
                     {
                         "encoder": cfg.policy.encoder,
+                        "flat_features": cfg.policy.flat_features,
                         "shared_encoder": cfg.policy.shared_encoder,
                         "feature_dim": cfg.feature_dim,
                         "hidden_dims": cfg.hidden_dims,
