@@ -43,10 +43,9 @@ from typing import Any
 
 import numpy as np
 import torch
-from lerobot.configs import FeatureType
 from lerobot_policy_uav.configuration_uav_bc import UAVBCConfig
 from lerobot_policy_uav.modeling_uav_bc import UAVBCPolicy
-from lerobot_policy_uav.observations import dataset_input_features, input_feature_keys
+from lerobot_policy_uav.observations import dataset_policy_features, input_feature_keys
 from lerobot_policy_uav.processor_uav_bc import make_uav_bc_pre_post_processors
 
 from uav_lerobot.data.features import dataset_features, frame_from_step
@@ -106,12 +105,10 @@ def parse_args() -> argparse.Namespace:
 
 def make_policy(observations: str) -> UAVBCPolicy:
     """A fresh ``uav_bc`` policy with the features ``lerobot-train`` derives from a dataset."""
-    features = dataset_input_features()
     config = UAVBCConfig(
         observations=observations,
         device="cpu",
-        input_features={k: v for k, v in features.items() if v.type is not FeatureType.ACTION},
-        output_features={k: v for k, v in features.items() if v.type is FeatureType.ACTION},
+        **dataset_policy_features(),
     )
     return UAVBCPolicy(config)
 

@@ -24,17 +24,14 @@ import numpy as np
 def _new_checkpoint(folder: Path) -> Path:
     """A freshly initialised O4 ``uav_bc`` checkpoint of the default network."""
     import torch
-    from lerobot.configs import FeatureType
     from lerobot_policy_uav.configuration_uav_bc import UAVBCConfig
     from lerobot_policy_uav.modeling_uav_bc import UAVBCPolicy
-    from lerobot_policy_uav.observations import dataset_input_features
+    from lerobot_policy_uav.observations import dataset_policy_features
     from lerobot_policy_uav.processor_uav_bc import make_uav_bc_pre_post_processors
 
-    features = dataset_input_features()
     config = UAVBCConfig(
         device="cpu",
-        input_features={k: v for k, v in features.items() if v.type is not FeatureType.ACTION},
-        output_features={k: v for k, v in features.items() if v.type is FeatureType.ACTION},
+        **dataset_policy_features(),
     )
     torch.manual_seed(0)
     for part in (UAVBCPolicy(config), *make_uav_bc_pre_post_processors(config)):

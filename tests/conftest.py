@@ -256,18 +256,15 @@ def _bc_checkpoint(
     observations: str, path: Path, head: str = "gaussian", **network: object
 ) -> Path:
     import torch
-    from lerobot.configs import FeatureType
     from lerobot_policy_uav.configuration_uav_bc import UAVBCConfig
     from lerobot_policy_uav.modeling_uav_bc import UAVBCPolicy
-    from lerobot_policy_uav.observations import dataset_input_features
+    from lerobot_policy_uav.observations import dataset_policy_features
     from lerobot_policy_uav.processor_uav_bc import make_uav_bc_pre_post_processors
 
-    features = dataset_input_features()
     config = UAVBCConfig(
         observations=observations,
         device="cpu",
-        input_features={k: v for k, v in features.items() if v.type is not FeatureType.ACTION},
-        output_features={k: v for k, v in features.items() if v.type is FeatureType.ACTION},
+        **dataset_policy_features(),
         head=head,
         **network,
     )

@@ -17,13 +17,13 @@ from typing import Any
 
 import numpy as np
 import torch
-from lerobot.configs import FeatureType, PreTrainedConfig
+from lerobot.configs import PreTrainedConfig
 from lerobot.policies.factory import make_pre_post_processors
 from lerobot_policy_uav.configuration_uav_bc import UAVBCConfig
 from lerobot_policy_uav.configuration_uav_sac import UAVSACConfig
 from lerobot_policy_uav.modeling_uav_bc import UAVBCPolicy
 from lerobot_policy_uav.modeling_uav_sac import UAVSACPolicy
-from lerobot_policy_uav.observations import dataset_input_features, normalised_feature_keys
+from lerobot_policy_uav.observations import dataset_policy_features, normalised_feature_keys
 from lerobot_policy_uav.processor_uav_sac import make_uav_sac_pre_post_processors
 
 from uav_lerobot.evaluation.checkpoint import read_checkpoint_config
@@ -99,14 +99,12 @@ def new_policy(
     """A freshly initialised ``uav_sac`` policy for ``observations`` (network fields of
     ``uav_sac`` in ``network``, e.g. ``encoder``, ``shared_encoder``, ``feature_dim``,
     ``hidden_dims``, ``encoder_dims``, ``encoder_depths``; the rest take their defaults)."""
-    features = dataset_input_features()
     config = UAVSACConfig(
         observations=observations,
         temperature_init=temperature,
         critic_layer_norm=critic_layer_norm,
         device=device,
-        input_features={k: v for k, v in features.items() if v.type is not FeatureType.ACTION},
-        output_features={k: v for k, v in features.items() if v.type is FeatureType.ACTION},
+        **dataset_policy_features(),
         **{k: tuple(v) if isinstance(v, list | tuple) else v for k, v in network.items()},
     )
     policy = UAVSACPolicy(config)

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import torch
-from lerobot.configs import PolicyFeature
+from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.utils.feature_utils import dataset_to_policy_features
 from torch import Tensor
 
@@ -139,6 +139,16 @@ def dataset_input_features() -> dict[str, PolicyFeature]:
     """LeRobot's ``PolicyFeature`` view of every uav-lerobot dataset feature (what
     ``lerobot-train`` derives from ``meta/info.json``), for building policies without a dataset."""
     return dataset_to_policy_features(dataset_features())
+
+
+def dataset_policy_features() -> dict[str, dict[str, PolicyFeature]]:
+    """``{"input_features": ..., "output_features": ...}`` of :func:`dataset_input_features`
+    (the action is the output), as a ``uav_bc`` / ``uav_sac`` config takes them."""
+    features = dataset_input_features()
+    return {
+        "input_features": {k: v for k, v in features.items() if v.type is not FeatureType.ACTION},
+        "output_features": {k: v for k, v in features.items() if v.type is FeatureType.ACTION},
+    }
 
 
 def _class_ids_from_palette(image: Tensor, env_key: str) -> Tensor:
