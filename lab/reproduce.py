@@ -54,9 +54,13 @@ from uav_lerobot.data.provenance import read_sidecar
 from uav_lerobot.evaluation.journal import resume_flags
 
 #: The network the committed results were trained with (the thesis's layout: a ConvNeXt with
-#: average pooling, the 1-D inputs as they are, the critics with encoders of their own), so a
+#: average pooling on the full map, the 1-D inputs as they are, the critics with encoders of their own), so a
 #: rerun reproduces them; uav_bc and uav-finetune default to the cheaper shared CNN.
-THESIS_NETWORK = ("--policy.encoder=convnext_gap", "--policy.flat_features=0")
+THESIS_NETWORK = (
+    "--policy.encoder=convnext_gap",
+    "--policy.map_pool=1",
+    "--policy.flat_features=0",
+)
 BIN = Path(sys.executable).parent
 #: The checkout whose ``datasets/`` holds the presets' recipe files (found from any working
 #: directory).

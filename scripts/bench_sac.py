@@ -50,7 +50,12 @@ from uav_lerobot.rl.sac import SACHyperparameters, SACUpdater
 
 SCENE = "train_1"
 #: The thesis's layout, today's before the shared CNN encoder became the default.
-BASELINE = {"encoder": "convnext_gap", "flat_features": 0, "shared_encoder": False}
+BASELINE = {
+    "encoder": "convnext_gap",
+    "map_pool": 1,
+    "flat_features": 0,
+    "shared_encoder": False,
+}
 
 
 def collect(

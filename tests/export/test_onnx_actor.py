@@ -16,7 +16,12 @@ from uav_lerobot.export.onnx_actor import ExportError, OnnxActor, export_onnx, r
 
 @pytest.mark.parametrize(
     ("observations", "network"),
-    [("O4", {}), ("O6", {}), ("O4", {"encoder": "convnext_gap", "flat_features": 0})],
+    [
+        ("O4", {}),
+        ("O6", {}),
+        ("O4", {"map_pool": 1}),
+        ("O4", {"encoder": "convnext_gap", "map_pool": 1, "flat_features": 0}),
+    ],
 )
 def test_the_onnx_actor_flies_the_torch_policys_actions(
     observations: str, network: dict, tmp_path: Path, make_bc_checkpoint

@@ -9,7 +9,14 @@ import torch
 from lerobot.configs import FeatureType, PipelineFeatureType, PolicyFeature
 from lerobot.envs.utils import preprocess_observation
 from lerobot_policy_uav.networks import ENCODERS, UAVEncoder, UAVNetworkSpec
-from lerobot_policy_uav.observations import encode_observation, input_feature_keys
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from lerobot_policy_uav.observations import (
+    MAP_POOLS,
+    check_map_pool,
+    encode_observation,
+    input_feature_keys,
+)
 from lerobot_policy_uav.processor_uav_bc import (
     UAVObservationProcessorStep,
     make_uav_bc_pre_post_processors,
@@ -31,18 +38,22 @@ EXPECTED = {
 SETS = tuple(EXPECTED)
 
 
+@pytest.mark.parametrize("map_pool", MAP_POOLS)
 @pytest.mark.parametrize("encoder_name", ENCODERS)
 @pytest.mark.parametrize("flat_features", [0, 64])
 @pytest.mark.parametrize("observations", SETS)
 def test_each_set_wires_exactly_its_inputs(
-    observations: str, flat_features: int, encoder_name: str, make_config
+    observations: str, flat_features: int, encoder_name: str, map_pool: int, make_config
 ) -> None:
     keys, channels, width = EXPECTED[observations]
     config = make_config(observations)
     config.validate_features()
     assert set(config.input_features) == keys
     assert set(input_feature_keys(observations)) == keys
-    encoder = UAVEncoder(UAVNetworkSpec(observations, encoder_name, flat_features=flat_features))
+    spec = UAVNetworkSpec(
+        observations, encoder_name, flat_features=flat_features, map_pool=map_pool
+    )
+    encoder = UAVEncoder(spec)
     if flat_features:  # the 1-D inputs leave the projection flat_features wide
         width = 128 * len(channels) + flat_features
     assert encoder.input_channels == channels
@@ -59,9 +70,37 @@ def test_each_set_wires_exactly_its_inputs(
         },
         observations,
         depth_max_m=4.0,
+        map_pool=map_pool,
     )
     assert set(batch) == keys
+    assert batch[OCC].shape == (2, 4, 64 // map_pool, 64 // map_pool)
     assert encoder(batch).shape == (2, width)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), batch=st.integers(1, 3))
+def test_a_pooled_map_holds_the_class_fractions_of_each_2x2_block(seed: int, batch: int) -> None:
+    # The law: map_pool=2 is the 2x2 average pool of the cell-by-cell one-hot, exactly, for
+    # ids and palette images alike; and it is channels-last, as the encoder's convs want it.
+    rng = np.random.default_rng(seed)
+    observation = {
+        OCC: torch.from_numpy(rng.integers(0, 4, (batch, 64, 64)).astype(np.uint8)),
+        DLINE: torch.ones(batch, 64),
+        SLINE: torch.zeros(batch, 64),
+    }
+    cells = encode_observation(observation, "O4", 4.0)[OCC]
+    pooled = encode_observation(observation, "O4", 4.0, map_pool=2)[OCC]
+    assert torch.equal(pooled, torch.nn.functional.avg_pool2d(cells, 2))
+    assert pooled.is_contiguous(memory_format=torch.channels_last)
+    assert torch.equal(pooled.sum(1), torch.ones(batch, 32, 32))
+
+
+@pytest.mark.parametrize("bad", [0, 3, 4, True])
+def test_map_pool_other_than_1_or_2_is_refused(bad: object) -> None:
+    with pytest.raises(ValueError, match="map_pool must be one of 1, 2"):
+        check_map_pool(bad)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="map_pool"):
+        UAVNetworkSpec(map_pool=bad)  # type: ignore[arg-type]
 
 
 def _dataset_batch(env_frames, indices: list[int]) -> dict:
@@ -171,3 +210,27 @@ def test_processor_step_reports_the_one_hot_feature_shapes() -> None:
         DLINE: (64,),
         "observation.pose": (4,),
     }
+
+
+def test_a_pooling_processor_step_reports_the_pooled_map_and_saves_its_setting() -> None:
+    step = UAVObservationProcessorStep(observations="O3", map_pool=2)
+    features = {
+        PipelineFeatureType.OBSERVATION: {
+            OCC: PolicyFeature(FeatureType.VISUAL, (3, 64, 64)),
+            "observation.semantic": PolicyFeature(FeatureType.VISUAL, (48, 64)),
+        }
+    }
+    out = step.transform_features(features)[PipelineFeatureType.OBSERVATION]
+    assert {k: tuple(v.shape) for k, v in out.items()} == {OCC: (4, 32, 32), SEM: (6, 48, 64)}
+    assert step.get_config()["map_pool"] == 2
+    # A processor saved before the setting existed encodes cell by cell, as it did then.
+    saved = {k: v for k, v in step.get_config().items() if k != "map_pool"}
+    assert UAVObservationProcessorStep(**saved).map_pool == 1
+
+
+def test_a_new_config_pools_the_map_and_its_processor_follows(make_config) -> None:
+    config = make_config("O4")
+    assert config.map_pool == 2
+    preprocessor, _ = make_uav_bc_pre_post_processors(config)
+    steps = [s for s in preprocessor.steps if isinstance(s, UAVObservationProcessorStep)]
+    assert [s.map_pool for s in steps] == [2]

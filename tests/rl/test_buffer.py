@@ -93,6 +93,50 @@ def test_every_sampled_transition_is_one_that_was_added(
     np.testing.assert_array_equal(occ, obs_ids % 4)
 
 
+@settings(max_examples=30, deadline=None)
+@given(
+    num_envs=st.integers(1, 4),
+    steps=st.integers(1, 60),
+    done_prob=st.floats(0.0, 0.6),
+    capacity_factor=st.integers(8, 40),
+    n=st.integers(2, 5),
+    seed=st.integers(0, 2**16),
+)
+def test_n_step_transitions_follow_one_episode_and_stop_where_it_does(
+    num_envs: int, steps: int, done_prob: float, capacity_factor: int, n: int, seed: int
+) -> None:
+    # The reference follows each env's stream by observation ids: a transition's next
+    # observation starts the next one unless the episode ended (or that step is in flight).
+    buf, truth = _simulate(num_envs, steps, done_prob, capacity_factor * num_envs, seed)
+    by_obs = {v[0]: v for v in truth.values()}
+    rows = buf.sample_rows(64, np.random.default_rng(seed))
+    batch = buf.batch(rows, n_step=n, gamma=0.9)
+    next_ids = _id(batch["next_observation"]["observation.depth_line"].numpy())
+    for k, row in enumerate(rows):
+        _, action, ret, next_id, terminated = truth[int(row)]
+        discount = 0.9
+        for _ in range(1, n):
+            if terminated or next_id not in by_obs:
+                break
+            _, _, reward, next_id, terminated = by_obs[next_id]
+            ret += discount * reward
+            discount *= 0.9
+        np.testing.assert_array_equal(batch["action"][k].numpy(), action)
+        assert batch["reward"][k].item() == pytest.approx(ret, rel=1e-5, abs=1e-5)
+        assert batch["discount"][k].item() == pytest.approx(discount, rel=1e-6)
+        assert batch["terminated"][k].item() == float(terminated)
+        assert next_ids[k] == next_id
+
+
+def test_one_step_batches_are_the_plain_transitions() -> None:
+    buf, _ = _simulate(num_envs=3, steps=40, done_prob=0.2, capacity=96, seed=3)
+    rows = buf.sample_rows(32, np.random.default_rng(0))
+    plain, one_step = buf.batch(rows), buf.batch(rows, n_step=1, gamma=0.5)
+    assert "discount" not in one_step
+    for key in ("action", "reward", "terminated"):
+        assert plain[key].equal(one_step[key])
+
+
 def test_ring_overwrite_keeps_only_recent_complete_transitions() -> None:
     buf, truth = _simulate(num_envs=2, steps=200, done_prob=0.1, capacity=32, seed=1)
     assert buf.rows == 32

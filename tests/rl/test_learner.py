@@ -26,6 +26,8 @@ SMALL = {"feature_dim": 16, "hidden_dims": (32,), "encoder_dims": (8, 16), "enco
         (["--policy.encoder=resnet"], "--policy.encoder='resnet': use one of cnn, convnext_gap"),
         (["--updates_per_step=0"], "--updates_per_step must be > 0, got 0"),
         (["--updates_per_step=-0.5"], "--updates_per_step must be > 0, got -0.5"),
+        (["--policy.map_pool=3"], "--policy.map_pool must be one of 1, 2, got 3"),
+        (["--n_step=0"], "--n_step must be >= 1, got 0"),
         (["--policy.device=tpu"], "--policy.device='tpu': use cpu, cuda, cuda:N or mps"),
         (["--policy.device=cpu:1"], "use cpu, cuda, cuda:N or mps"),
         pytest.param(
@@ -127,7 +129,7 @@ def test_a_frozen_encoder_run_stores_features_and_trains_the_heads_alone(
 
     bc = make_bc_checkpoint("O4", tmp_path / "bc")
     out = tmp_path / "frozen"
-    assert cli.main(_frozen_run_args(bc, out)) == 0
+    assert cli.main(_frozen_run_args(bc, out, "--n_step=3")) == 0  # n-step on stored features
     assert "400 env steps, 51 updates" in capsys.readouterr().out
     last = out / "checkpoints" / "last"
     start = load_file(bc / "model.safetensors")

@@ -30,7 +30,7 @@ def _env_observations(observations: str, n: int = 6) -> dict[str, np.ndarray]:
 
 
 #: The thesis's network layout (the defaults before the CNN encoder).
-THESIS_NETWORK = {"encoder": "convnext_gap", "flat_features": 0}
+THESIS_NETWORK = {"encoder": "convnext_gap", "map_pool": 1, "flat_features": 0}
 
 
 @pytest.mark.parametrize("network", [{}, THESIS_NETWORK], ids=["cnn", "convnext_gap"])
@@ -97,11 +97,15 @@ def test_a_checkpoint_from_before_the_encoder_fields_loads_as_the_convnext_it_ho
     path = make_bc_checkpoint("O4", tmp_path / "bc", **THESIS_NETWORK)
     obs = _env_observations("O4")
     expected = act(load_start_policy(path, 0.01, False), obs, stochastic=False)
-    _strip_config_fields(path, ("encoder", "flat_features"))
+    _strip_config_fields(path, ("encoder", "map_pool", "flat_features"))
     config = PreTrainedConfig.from_pretrained(path)
     assert config.encoder == "cnn"  # what LeRobot's parser alone would make of it
     bc = UAVBCPolicy.from_pretrained(path, config=config)
-    assert (bc.config.encoder, bc.config.flat_features) == ("convnext_gap", 0)
+    assert (bc.config.encoder, bc.config.map_pool, bc.config.flat_features) == (
+        "convnext_gap",
+        1,
+        0,
+    )
     bundle = load_start_policy(path, 0.01, False)
     np.testing.assert_array_equal(act(bundle, obs, stochastic=False), expected)
 
@@ -110,11 +114,29 @@ def test_a_checkpoint_from_before_the_encoder_fields_loads_as_the_convnext_it_ho
     with_own = new_policy("O4", 0.2, False, {**THESIS_NETWORK, "shared_encoder": False})
     for part in (with_own.policy, with_own.preprocessor, with_own.postprocessor):
         part.save_pretrained(sac)
-    _strip_config_fields(sac, ("encoder", "flat_features", "shared_encoder"))
+    _strip_config_fields(sac, ("encoder", "map_pool", "flat_features", "shared_encoder"))
     reloaded = UAVSACPolicy.from_pretrained(sac)
     assert reloaded.critic.encoder is not None and not reloaded.config.shared_encoder
     for key, value in with_own.policy.state_dict().items():
         assert torch.equal(reloaded.state_dict()[key], value), key
+
+
+def test_a_cnn_checkpoint_from_before_map_pool_reads_its_map_cell_by_cell(
+    tmp_path: Path, make_bc_checkpoint
+) -> None:
+    path = make_bc_checkpoint("O4", tmp_path / "bc", map_pool=1)
+    obs = _env_observations("O4")
+    expected = act(load_start_policy(path, 0.01, False), obs, stochastic=False)
+    _strip_config_fields(path, ("map_pool",))
+    for name in ("policy_preprocessor.json",):
+        saved = json.loads((path / name).read_text())
+        for step in saved["steps"]:
+            step.get("config", {}).pop("map_pool", None)
+        (path / name).write_text(json.dumps(saved))
+    assert UAVBCPolicy.from_pretrained(path).config.map_pool == 1
+    np.testing.assert_array_equal(
+        act(load_start_policy(path, 0.01, False), obs, stochastic=False), expected
+    )
 
 
 def test_weights_that_do_not_fit_the_config_are_refused_in_one_line(

@@ -13,6 +13,7 @@ from uav_lerobot.rl.sac import (
     NonFiniteLossError,
     SACHyperparameters,
     SACUpdater,
+    batch_critic_loss,
     bc_loss,
     critic_loss,
     sac_losses,
@@ -103,6 +104,22 @@ def test_terminal_transitions_do_not_bootstrap(bundle) -> None:
         )
     expected = sum(((q[i] - batch["reward"]) ** 2).mean() for i in range(2))
     torch.testing.assert_close(loss_far, expected)
+
+
+def test_an_n_step_batch_bootstraps_with_its_own_discount(shared_bundle) -> None:
+    # The batch's discount (gamma^m per row, m the steps its chain took) replaces gamma.
+    batch = _batch(shared_bundle)
+    batch["terminated"] = torch.zeros(16)
+    discount = torch.where(torch.arange(16) < 8, 0.9, 0.9**3)
+    policy = shared_bundle.policy
+    torch.manual_seed(1)  # a' ~ pi(s') is sampled: the same draws for the loss and the check
+    loss, _, q = batch_critic_loss(policy, {**batch, "discount": discount}, gamma=0.99)
+    with torch.no_grad():
+        torch.manual_seed(1)
+        value = soft_next_value(policy, batch["next_observation"])
+    target = batch["reward"] + discount * value
+    expected = sum(((q[i] - target) ** 2).mean() for i in range(2))
+    torch.testing.assert_close(loss, expected)
 
 
 def test_updates_fit_the_critic_and_move_targets_by_tau(bundle) -> None:

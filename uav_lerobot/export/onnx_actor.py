@@ -65,13 +65,16 @@ def _onboard_module(policy: Any, preprocessor: Any) -> Any:
     deterministic action, with the preprocessing of ``preprocessor`` inside."""
     import torch
     from lerobot.processor import NormalizerProcessorStep
-    from lerobot_policy_uav.observations import input_specs
+    from lerobot_policy_uav.observations import input_specs, network_shape
+    from lerobot_policy_uav.processor_uav_bc import UAVObservationProcessorStep
 
     config = policy.config
     specs = input_specs(config.observations)
     normaliser = next(
         (s for s in preprocessor.steps if isinstance(s, NormalizerProcessorStep)), None
     )
+    encoding = next(s for s in preprocessor.steps if isinstance(s, UAVObservationProcessorStep))
+    map_pool = encoding.map_pool
     stats = {}
     for spec in specs:
         if spec.kind == "vector":
@@ -104,6 +107,8 @@ def _onboard_module(policy: Any, preprocessor: Any) -> Any:
                     # (B, *S, C) -> (B, C, *S), spelled out (ONNX has no negative perm)
                     rank = one_hot.dim()
                     encoded = one_hot.permute(0, rank - 1, *range(1, rank - 1))
+                    if network_shape(spec, map_pool) != spec.shape:  # 2x2-block fractions
+                        encoded = torch.nn.functional.avg_pool2d(encoded, map_pool)
                 elif spec.kind == "depth_line":
                     encoded = value.float() / config.depth_max_m
                 else:

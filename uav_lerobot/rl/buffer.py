@@ -8,6 +8,8 @@ final observation gets a row of its own (never sampled as a transition start).
 
 Ring overwrite is safe without bookkeeping: a transition row always points at a newer row, and
 rows are overwritten oldest first, so a transition is overwritten before its next observation is.
+The same holds along a chain of ``next_row`` links, which is what n-step returns follow
+(:meth:`ReplayBuffer.batch` with ``n_step > 1``).
 """
 
 from __future__ import annotations
@@ -163,14 +165,52 @@ class ReplayBuffer:
             need -= len(rows)
         return np.concatenate(picked)
 
-    def batch(self, rows: np.ndarray, device: str | torch.device = "cpu") -> dict[str, Any]:
+    def n_step(
+        self, rows: np.ndarray, n: int, gamma: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(return, terminated, discount, next row)`` of the ``n``-step transitions starting
+        at ``rows``: ``sum_k gamma^k r_{t+k}`` over up to ``n`` steps of the same episode, the
+        ``terminated`` flag of the last step taken, ``gamma^m`` for the ``m`` steps taken and
+        the row of the observation to bootstrap from. A chain stops early at a terminal step,
+        at a truncated episode's end and at an env's in-flight observation (no stored step)."""
+        ret = self.reward[rows].astype(np.float32)
+        terminated = self.terminated[rows].copy()
+        nxt = self.next_row[rows].copy()
+        discount = np.full(len(rows), gamma, np.float32)
+        alive = ~terminated
+        for _ in range(1, n):
+            alive &= self.is_start[nxt]  # the next observation starts a stored step
+            if not alive.any():
+                break
+            step = nxt[alive]
+            ret[alive] += discount[alive] * self.reward[step]
+            terminated[alive] = self.terminated[step]
+            nxt[alive] = self.next_row[step]
+            discount[alive] *= gamma
+            alive &= ~terminated
+        return ret, terminated, discount, nxt
+
+    def batch(
+        self,
+        rows: np.ndarray,
+        device: str | torch.device = "cpu",
+        n_step: int = 1,
+        gamma: float = 0.99,
+    ) -> dict[str, Any]:
         """The transitions at ``rows`` as env-encoded tensors: ``observation`` and
         ``next_observation`` dicts (``observation.<key>`` in the stored dtype, e.g. class maps
         as uint8 ids, which the ``uav_*`` preprocessors take as they are), ``action`` (B, A),
         ``reward`` (B,), ``terminated`` (B,) float32. For a CUDA device the host copies are
-        pinned and moved without blocking."""
-        nxt = self.next_row[rows]
+        pinned and moved without blocking. With ``n_step > 1`` they are :meth:`n_step`
+        transitions: ``reward`` is the discounted ``n``-step return, ``next_observation`` the
+        observation it bootstraps from, and ``discount`` (B,) its factor ``gamma^m``."""
         to_device = _device_mover(device)
+        extra: dict[str, torch.Tensor] = {}
+        if n_step > 1:
+            reward, terminated, discount, nxt = self.n_step(rows, n_step, gamma)
+            extra["discount"] = to_device(torch.from_numpy(discount))
+        else:
+            reward, terminated, nxt = self.reward[rows], self.terminated[rows], self.next_row[rows]
 
         def obs_at(index: np.ndarray) -> dict[str, torch.Tensor]:
             return {
@@ -182,15 +222,21 @@ class ReplayBuffer:
             "observation": obs_at(rows),
             "next_observation": obs_at(nxt),
             "action": to_device(torch.from_numpy(self.action[rows])),
-            "reward": to_device(torch.from_numpy(self.reward[rows])),
-            "terminated": to_device(torch.from_numpy(self.terminated[rows].astype(np.float32))),
+            "reward": to_device(torch.from_numpy(reward)),
+            "terminated": to_device(torch.from_numpy(terminated.astype(np.float32))),
+            **extra,
         }
 
     def sample(
-        self, batch_size: int, rng: np.random.Generator, device: str | torch.device = "cpu"
+        self,
+        batch_size: int,
+        rng: np.random.Generator,
+        device: str | torch.device = "cpu",
+        n_step: int = 1,
+        gamma: float = 0.99,
     ) -> dict[str, Any]:
         """A uniform batch of transitions (:meth:`batch` of :meth:`sample_rows`)."""
-        return self.batch(self.sample_rows(batch_size, rng), device)
+        return self.batch(self.sample_rows(batch_size, rng), device, n_step, gamma)
 
     @property
     def nbytes(self) -> int:

@@ -38,6 +38,9 @@ class PolicySection:
     # Image encoder of a new policy (from scratch): cnn (the default, ~10x cheaper updates) or
     # convnext_gap (the thesis's ConvNeXt); a checkpoint brings its own.
     encoder: str = "cnn"
+    # A new policy's occupancy map input: 2x2-block class fractions (2) or cell by cell (1, the
+    # thesis's); a checkpoint brings its own.
+    map_pool: int = 2
     # Width of the linear projection of a new policy's 1-D inputs (0: concatenated as they
     # are, the thesis's layout); a checkpoint brings its own.
     flat_features: int = 64
@@ -169,6 +172,9 @@ class FinetuneConfig:
     temperature_init: float | None = None
     batch_size: int = 256
     gamma: float = 0.99
+    # Steps per critic target: sum_k gamma^k r_{t+k} over n steps of the episode, then
+    # gamma^n times the soft value of the observation n steps on (1: one-step SAC).
+    n_step: int = 1
     tau: float = 0.005
     # Replay buffer capacity in transitions.
     buffer_size: int = 500_000
@@ -199,15 +205,21 @@ class FinetuneConfig:
     progress: bool = True
 
     def check_network_and_device(self) -> None:
-        """``--policy.encoder`` names an encoder and ``--policy.device`` is there (imports the
+        """``--policy.encoder`` names an encoder, ``--policy.map_pool`` is 1 or 2 and
+        ``--policy.device`` is there (imports the
         policy plugin and torch, so :func:`~uav_lerobot.rl.finetune.finetune` calls it first,
         before it writes anything, rather than the parser)."""
         from lerobot_policy_uav.networks import ENCODERS
+        from lerobot_policy_uav.observations import check_map_pool
 
         if self.policy.encoder not in ENCODERS:
             raise ValueError(
                 f"--policy.encoder={self.policy.encoder!r}: use one of {', '.join(ENCODERS)}"
             )
+        try:
+            check_map_pool(self.policy.map_pool)
+        except ValueError as e:
+            raise ValueError(f"--policy.{e}") from None
         resolve_device(self.policy.device)
 
     def _check_eval_scenes(self) -> None:
@@ -261,6 +273,8 @@ class FinetuneConfig:
             raise ValueError(
                 f"--policy.flat_features must be >= 0, got {self.policy.flat_features}"
             )
+        if self.n_step < 1:
+            raise ValueError(f"--n_step must be >= 1, got {self.n_step}")
         if not self.reward_scale > 0:
             raise ValueError(f"--reward_scale must be > 0, got {self.reward_scale}")
         if not self.updates_per_step > 0:

@@ -161,11 +161,12 @@ def _sample(
     buffer: ReplayBuffer, demos: ReplayBuffer | None, cfg: FinetuneConfig, rng: np.random.Generator
 ) -> dict[str, Any]:
     device = cfg.policy.device  # batches go to the networks' device (pinned for CUDA)
+    steps = {"n_step": cfg.n_step, "gamma": cfg.gamma}
     if demos is None:
-        return buffer.sample(cfg.batch_size, rng, device)
+        return buffer.sample(cfg.batch_size, rng, device, **steps)
     n_demo = int(round(cfg.batch_size * cfg.offline.ratio))
-    online = buffer.sample(cfg.batch_size - n_demo, rng, device)
-    offline = demos.sample(n_demo, rng, device)
+    online = buffer.sample(cfg.batch_size - n_demo, rng, device, **steps)
+    offline = demos.sample(n_demo, rng, device, **steps)
 
     def cat(a: Any, b: Any) -> Any:
         if isinstance(a, dict):
@@ -335,6 +336,7 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
                     layer_norm,
                     {
                         "encoder": cfg.policy.encoder,
+                        "map_pool": cfg.policy.map_pool,
                         "flat_features": cfg.policy.flat_features,
                         "shared_encoder": cfg.policy.shared_encoder,
                         "feature_dim": cfg.feature_dim,

@@ -88,10 +88,11 @@ def critic_loss(
     reward: Tensor,
     next_obs: Mapping[str, Tensor],
     terminated: Tensor,
-    gamma: float,
+    gamma: float | Tensor,
     train_encoder: bool = True,
 ) -> tuple[Tensor, Tensor, Tensor]:
     """``(loss, critic features of obs, Q(s, a) (num_critics, B))`` of the soft Bellman error.
+    ``gamma`` may be a ``(B,)`` tensor (n-step transitions: ``gamma^m`` each).
     ``train_encoder=False`` encodes ``obs`` without gradient (the Q heads alone learn)."""
     target = reward + gamma * (1.0 - terminated) * soft_next_value(policy, next_obs)
     with torch.set_grad_enabled(train_encoder and torch.is_grad_enabled()):
@@ -144,7 +145,8 @@ def batch_critic_loss(
     policy: Any, batch: Mapping[str, Any], gamma: float, train_encoder: bool = True
 ) -> tuple[Tensor, Tensor, Tensor]:
     """:func:`critic_loss` of a batch (``observation``, ``next_observation``: canonical inputs;
-    ``action``, ``reward``, ``terminated``)."""
+    ``action``, ``reward``, ``terminated``; an n-step batch's ``discount`` replaces
+    ``gamma``)."""
     return critic_loss(
         policy,
         batch["observation"],
@@ -152,7 +154,7 @@ def batch_critic_loss(
         batch["reward"],
         batch["next_observation"],
         batch["terminated"],
-        gamma,
+        batch.get("discount", gamma),
         train_encoder,
     )
 

@@ -37,9 +37,12 @@ class UAVBCConfig(PreTrainedConfig):
     # Observation set: O1 map+depth line; O2 O1+velocities; O3 map+depth line+semantic image;
     # O4 map+depth line+semantic line (the thesis's best); O5 O3+velocities; O6 O4+velocities.
     observations: str = "O4"
-    # Image encoder: cnn (patchify stem + 3x3 stride-2 convs, flattened; ~10x cheaper on a CPU)
+    # Image encoder: cnn (patchify stem + 2x2 stride-2 convs, flattened; far cheaper on a CPU)
     # or convnext_gap (the thesis's ConvNeXt with global average pooling). docs/sac.md.
     encoder: str = "cnn"
+    # The occupancy map enters the encoder cell by cell (1, the thesis's) or as the class
+    # fractions of 2x2 blocks (2: a 32x32 input, a quarter of the encoder's input).
+    map_pool: int = 2
     # Features per image input out of its encoder.
     feature_dim: int = 128
     # Encoder widths: cnn, the stem's then one stride-2 conv's per further entry; convnext_gap,
@@ -127,6 +130,7 @@ class UAVBCConfig(PreTrainedConfig):
             stem_stride=self.stem_stride,
             hidden_dims=tuple(self.hidden_dims),
             flat_features=self.flat_features,
+            map_pool=self.map_pool,
         )
 
     @property

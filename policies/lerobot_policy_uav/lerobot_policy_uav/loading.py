@@ -3,8 +3,9 @@
 LeRobot parses a checkpoint's ``config.json`` into today's config class, so a field the file
 does not have takes today's default. For the fields that fix the network's shape that would be
 wrong: a checkpoint saved before ``encoder`` existed holds a ConvNeXt (``convnext_gap``), one
-saved before ``flat_features`` existed concatenates its 1-D inputs unprojected, and one saved
-before ``shared_encoder`` existed has critics with their own encoder. So a field
+saved before ``flat_features`` existed concatenates its 1-D inputs unprojected, one saved before
+``shared_encoder`` existed has critics with their own encoder, and one saved before
+``map_pool`` existed reads its occupancy map cell by cell. So a field
 missing from the file takes the value every checkpoint had before the field was added
 (:data:`FIELDS_BEFORE_DEFAULTS`), and the weights then load strictly: a state dict that does
 not fit the network is refused with one line naming the encoder, never loaded in part.
@@ -27,6 +28,7 @@ FIELDS_BEFORE_DEFAULTS: dict[str, Any] = {
     "encoder": "convnext_gap",
     "flat_features": 0,
     "shared_encoder": False,
+    "map_pool": 1,
 }
 
 

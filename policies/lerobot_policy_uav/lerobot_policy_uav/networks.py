@@ -40,7 +40,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from lerobot_policy_uav.observations import InputSpec, input_specs
+from lerobot_policy_uav.observations import InputSpec, check_map_pool, input_specs, network_shape
 
 #: Image encoders by ``--policy.encoder`` name (the first is the default).
 ENCODERS = ("cnn", "convnext_gap")
@@ -58,9 +58,11 @@ class UAVNetworkSpec:
     stem_stride: int = 4
     hidden_dims: tuple[int, ...] = (256, 128)
     flat_features: int = 64
+    map_pool: int = 1
 
     def __post_init__(self) -> None:
         input_specs(self.observations)  # validates the set name
+        check_map_pool(self.map_pool)
         if self.encoder not in ENCODERS:
             raise ValueError(f"unknown encoder {self.encoder!r}: use one of {', '.join(ENCODERS)}")
         if not self.encoder_dims:
@@ -179,7 +181,11 @@ def image_encoder(spec: UAVNetworkSpec, image: InputSpec) -> nn.Module:
     """The encoder ``spec.encoder`` names, for one class-image input."""
     if spec.encoder == "cnn":
         return CNNEncoder(
-            image.num_classes, spec.feature_dim, spec.encoder_dims, image.shape, spec.stem_stride
+            image.num_classes,
+            spec.feature_dim,
+            spec.encoder_dims,
+            network_shape(image, spec.map_pool),
+            spec.stem_stride,
         )
     return ConvNeXtEncoder(
         image.num_classes,

@@ -11,7 +11,9 @@ Whether an observation is batched is read from the depth line (in every set): ``
 observation, ``(B, 64)`` a batch; the class maps' encoding then follows from their rank. The
 canonical network inputs (:func:`encode_observation`), under the dataset keys, are:
 
-- class images: one-hot float32 ``(B, C, H, W)`` (occupancy 4 classes, semantic 6);
+- class images: one-hot float32 ``(B, C, H, W)`` (occupancy 4 classes, semantic 6); with
+  ``map_pool=2`` the occupancy map instead gives each 2x2 block's class fractions,
+  ``(B, 4, H/2, W/2)`` (exactly ``avg_pool2d`` of its one-hot, at a quarter of the size);
 - semantic line: one-hot float32 ``(B, 6, 64)``;
 - depth line: float32 ``(B, 64)`` divided by the sensor range (4 m);
 - velocities: float32 ``(B, 3)`` (mean/std-normalised afterwards by LeRobot's normaliser).
@@ -19,6 +21,7 @@ canonical network inputs (:func:`encode_observation`), under the dataset keys, a
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -98,6 +101,26 @@ INPUT_SPECS: dict[str, InputSpec] = {
     key: InputSpec(key, kind, _SPACE[key].shape, NUM_CLASSES.get(key, 0), description)
     for key, (kind, description) in _INPUTS.items()
 }
+#: ``--policy.map_pool`` values: 1 feeds the occupancy map cell by cell, 2 as 2x2 blocks.
+MAP_POOLS: tuple[int, ...] = (1, 2)
+
+
+def network_shape(spec: InputSpec, map_pool: int = 1) -> tuple[int, ...]:
+    """The shape of ``spec``'s canonical input without its class axis: the occupancy map's
+    sides divided by ``map_pool``, every other input's own shape."""
+    if spec.env_key != OCCUPANCY or map_pool == 1:
+        return spec.shape
+    return tuple(side // map_pool for side in spec.shape)
+
+
+def check_map_pool(map_pool: int) -> None:
+    """Raise ``ValueError`` unless ``map_pool`` is one of :data:`MAP_POOLS`."""
+    if isinstance(map_pool, bool) or map_pool not in MAP_POOLS:
+        raise ValueError(
+            f"map_pool must be one of {', '.join(map(str, MAP_POOLS))}, got {map_pool!r}"
+        )
+
+
 #: Inputs normalised with dataset statistics (MEAN_STD); every other input has a fixed encoding.
 NORMALISED_KINDS: frozenset[str] = frozenset({"vector"})
 
@@ -173,6 +196,31 @@ def _one_hot(ids: Tensor, num_classes: int) -> Tensor:
     return torch.nn.functional.embedding(ids, identity).movedim(-1, 1)
 
 
+@functools.lru_cache(maxsize=8)
+def _block_fraction_table(num_classes: int, device: str) -> Tensor:
+    """``(C**4, C)``: row ``a + C b + C^2 c + C^3 d`` holds the class fractions of a 2x2 block
+    of ids ``a, b, c, d``."""
+    codes = torch.arange(num_classes**4)
+    digits = torch.stack([(codes // num_classes**k) % num_classes for k in range(4)])
+    table = torch.nn.functional.one_hot(digits, num_classes).sum(0).to(torch.float32) / 4
+    return table.to(device)
+
+
+def _block_fractions(ids: Tensor, num_classes: int) -> Tensor:
+    """``(B, H, W)`` int64 ids -> ``(B, num_classes, H/2, W/2)`` float32 class fractions of
+    each 2x2 block, channels-last: ``avg_pool2d(one_hot, 2)`` exactly, at a quarter of its
+    cost, by looking each block's code up in :func:`_block_fraction_table`."""
+    c = num_classes
+    code = (
+        ids[:, 0::2, 0::2]
+        + c * ids[:, 0::2, 1::2]
+        + c * c * ids[:, 1::2, 0::2]
+        + c * c * c * ids[:, 1::2, 1::2]
+    )
+    table = _block_fraction_table(c, str(ids.device))
+    return torch.nn.functional.embedding(code, table).movedim(-1, 1)
+
+
 def _class_ids_from_numbers(values: Tensor, spec: InputSpec) -> Tensor:
     """Class ids stored as numbers (any dtype) -> int64, checked to be integers in range
     (integer dtypes, e.g. the replay buffer's uint8, skip the whole-number check)."""
@@ -190,7 +238,7 @@ def _class_ids_from_numbers(values: Tensor, spec: InputSpec) -> Tensor:
     return ids.to(torch.int64)
 
 
-def _encode_class_image(value: Tensor, spec: InputSpec, batched: bool) -> Tensor:
+def _encode_class_image(value: Tensor, spec: InputSpec, batched: bool, map_pool: int) -> Tensor:
     h, w = spec.shape
     rank = value.dim() - int(batched)
     if rank == 3 and tuple(value.shape[-3:]) == (3, h, w):
@@ -202,6 +250,8 @@ def _encode_class_image(value: Tensor, spec: InputSpec, batched: bool) -> Tensor
             f"{spec.env_key}: expected a palette image (3, {h}, {w}) or class ids ({h}, {w}), "
             f"{'with' if batched else 'without'} a batch dimension; got {tuple(value.shape)}"
         )
+    if network_shape(spec, map_pool) != spec.shape:
+        return _block_fractions(ids, spec.num_classes)
     return _one_hot(ids, spec.num_classes)
 
 
@@ -228,13 +278,15 @@ def _find_input(observation: Mapping[str, Any], spec: InputSpec) -> Any:
 
 
 def encode_observation(
-    observation: Mapping[str, Any], observations: str, depth_max_m: float
+    observation: Mapping[str, Any], observations: str, depth_max_m: float, map_pool: int = 1
 ) -> dict[str, Tensor]:
     """The canonical network inputs of set ``observations`` from a dataset item/batch or an env
-    observation/batch (see the module docstring), keyed by dataset feature key.
+    observation/batch (see the module docstring), keyed by dataset feature key; ``map_pool=2``
+    gives the occupancy map as 2x2-block class fractions.
 
     Raises ``KeyError`` naming the missing input and ``ValueError`` on a shape or a value that
     fits neither encoding."""
+    check_map_pool(map_pool)
     specs = input_specs(observations)
     missing = [
         s
@@ -253,7 +305,7 @@ def encode_observation(
     for spec in specs:
         value = torch.as_tensor(_find_input(observation, spec))
         if spec.kind == "class_image":
-            encoded[spec.dataset_key] = _encode_class_image(value, spec, batched)
+            encoded[spec.dataset_key] = _encode_class_image(value, spec, batched, map_pool)
         else:
             vector = _encode_vector(value, spec, batched)
             encoded[spec.dataset_key] = (

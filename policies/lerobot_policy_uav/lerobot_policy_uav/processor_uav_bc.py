@@ -32,7 +32,7 @@ from lerobot.processor import (
 from lerobot.processor.factory import make_policy_processor_pipelines
 
 from lerobot_policy_uav.configuration_uav_bc import UAVBCConfig
-from lerobot_policy_uav.observations import encode_observation, input_specs
+from lerobot_policy_uav.observations import encode_observation, input_specs, network_shape
 
 UAV_OBSERVATION_STEP = "uav_observation_processor"
 
@@ -42,14 +42,19 @@ UAV_OBSERVATION_STEP = "uav_observation_processor"
 class UAVObservationProcessorStep(ObservationProcessorStep):
     """Dataset items/batches or env observations -> the canonical inputs of an observation set
     (one-hot class maps, depth line / ``depth_max_m``, velocities as float32), under the dataset
-    keys; the env's alias keys (``observation.semantic``) are replaced. Other keys pass through."""
+    keys; the env's alias keys (``observation.semantic``) are replaced. Other keys pass through.
+    ``map_pool=2`` gives the occupancy map as 2x2-block class fractions (a processor saved
+    without the field encodes cell by cell, as it did then)."""
 
     observations: str = "O4"
     depth_max_m: float = 4.0
+    map_pool: int = 1
 
     def observation(self, observation: dict[str, Any]) -> dict[str, Any]:
         """Encode the set's inputs (:func:`lerobot_policy_uav.observations.encode_observation`)."""
-        encoded = encode_observation(observation, self.observations, self.depth_max_m)
+        encoded = encode_observation(
+            observation, self.observations, self.depth_max_m, self.map_pool
+        )
         for spec in input_specs(self.observations):
             observation.pop(spec.env_feature_key, None)
         observation.update(encoded)
@@ -57,7 +62,11 @@ class UAVObservationProcessorStep(ObservationProcessorStep):
 
     def get_config(self) -> dict[str, Any]:
         """What ``policy_preprocessor.json`` stores for this step."""
-        return {"observations": self.observations, "depth_max_m": self.depth_max_m}
+        return {
+            "observations": self.observations,
+            "depth_max_m": self.depth_max_m,
+            "map_pool": self.map_pool,
+        }
 
     def transform_features(
         self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
@@ -68,7 +77,8 @@ class UAVObservationProcessorStep(ObservationProcessorStep):
             old = observation.pop(spec.env_feature_key, None) or observation.get(spec.dataset_key)
             if old is None:
                 continue
-            shape = (spec.num_classes, *spec.shape) if spec.num_classes else spec.shape
+            own = network_shape(spec, self.map_pool)
+            shape = (spec.num_classes, *own) if spec.num_classes else own
             observation[spec.dataset_key] = PolicyFeature(type=old.type, shape=shape)
         return {**features, PipelineFeatureType.OBSERVATION: observation}
 
@@ -126,7 +136,9 @@ def make_uav_bc_pre_post_processors(
             RenameObservationsProcessorStep(rename_map={}),
             DeviceProcessorStep(device=config.device),
             UAVObservationProcessorStep(
-                observations=config.observations, depth_max_m=config.depth_max_m
+                observations=config.observations,
+                depth_max_m=config.depth_max_m,
+                map_pool=config.map_pool,
             ),
             NormalizerProcessorStep(
                 features=features,
