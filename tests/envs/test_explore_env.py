@@ -137,6 +137,33 @@ def test_success_terminates_at_80_percent_coverage() -> None:
     assert terminated and info["is_success"] and info["reward_success"] == 150.0
 
 
+def test_continue_past_goal_pays_the_bonus_once_and_ends_at_the_time_limit() -> None:
+    weights = RewardWeights(success_coverage=0.05, continue_past_goal=True)
+    env = ExploreEnv(scene="tiny", spawn=(2.5, 2.5, 0.0), reward_weights=weights, time_limit_s=3.0)
+    env.reset(seed=0)
+    steps = [env.step(np.array([0.0, 1.0], np.float32)) for _ in range(12)]
+    assert [s[2] for s in steps] == [False] * 12  # never terminated
+    assert [s[3] for s in steps] == [False] * 11 + [True]  # truncated at 3 s
+    assert [s[4]["reward_success"] for s in steps] == [150.0] + [0.0] * 11
+    assert all(s[4]["is_success"] for s in steps)
+    assert steps[-1][4]["coverage"] > steps[0][4]["coverage"]
+
+
+def test_continue_past_goal_still_terminates_at_a_collision() -> None:
+    # Facing the west wall of the office 0.8 m away, 2.4 % covered after the first scan.
+    weights = RewardWeights(success_coverage=0.02, continue_past_goal=True)
+    env = ExploreEnv(scene="tiny", spawn=(0.8, 2.5, math.pi), reward_weights=weights)
+    env.reset(seed=0)
+    bonuses = []
+    for _ in range(20):
+        _, _, terminated, truncated, info = env.step(np.array([1.0, 0.0], np.float32))
+        bonuses.append(info["reward_success"])
+        if terminated or truncated:
+            break
+    assert terminated and not truncated and info["collided"] and info["is_success"]
+    assert bonuses[0] == 150.0 and bonuses.count(150.0) == 1 and len(bonuses) > 1
+
+
 def test_truncation_at_the_time_limit() -> None:
     env = ExploreEnv(scene="tiny", spawn=(2.5, 2.5, 0.0), time_limit_s=1.0)
     env.reset(seed=0)

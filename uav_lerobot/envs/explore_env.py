@@ -47,6 +47,7 @@ class EpisodeState:
     current_room: int = -1
     rooms_seen: set[int] = field(default_factory=set)
     collided: bool = False
+    goal_reached: bool = False  # the coverage has reached the success threshold
 
     @property
     def rooms_entered(self) -> int:
@@ -67,7 +68,8 @@ class ExploreEnv(gym.Env):
             ``reset(options={"spawn": ...})`` overrides it for one episode.
         drone: the airframe and its action scaling (max speeds); default the 3DR Iris at 1 m/s
             and 1 rad/s.
-        reward_weights: the reward's weights (thesis defaults).
+        reward_weights: the reward's weights and the success goal (thesis defaults; its
+            ``continue_past_goal`` flies on past the goal until a collision or the time limit).
         time_limit_s: truncation time (s of sim time; default
             :data:`~uav_lerobot.envs.registration.TIME_LIMIT_S`).
         depth_noise_std: Gaussian noise (m) added to depth readings; 0 (off) by default.
@@ -203,7 +205,8 @@ class ExploreEnv(gym.Env):
             "collided": self._episode.collided,
             "rooms_entered": self._episode.rooms_entered,
             "time_s": self.elapsed_s,
-            "is_success": coverage >= self.reward_weights.success_coverage,
+            "is_success": self._episode.goal_reached
+            or coverage >= self.reward_weights.success_coverage,
             "new_cells": self._new_cells,
             "pose": np.array(self._pose, np.float32),
         }
@@ -286,17 +289,18 @@ class ExploreEnv(gym.Env):
             ep.rooms_seen.add(room)
             ep.current_room = room
         w = self.reward_weights
-        coverage = rt.grid.coverage
+        reached_goal = not ep.goal_reached and rt.grid.coverage >= w.success_coverage
+        ep.goal_reached = ep.goal_reached or reached_goal
         terms = reward_terms(
             w,
             self._new_cells,
             collided,
-            coverage,
+            reached_goal,
             new_room,
             is_idle(forward, yaw_rate, w.idle_threshold),
         )
         reward = float(sum(terms.values()))
-        terminated = collided or coverage >= w.success_coverage
+        terminated = collided or (ep.goal_reached and not w.continue_past_goal)
         truncated = (not terminated) and ep.steps * self.clock.policy_dt >= self.time_limit_s - 1e-9
         info = self._info(terms)
         return self._observation(), reward, terminated, truncated, info
