@@ -73,6 +73,12 @@ CASES = [
     Case("uav-eval", ("--scene=,", "--output-dir={tmp}/out"), "--scene is empty", ("out",)),
     Case("uav-eval", ("--nosuch=1", *EVAL), "unrecognized arguments: --nosuch=1"),
     Case("uav-eval", ("--resume=maybe", *EVAL), "--resume: Couldn't parse 'maybe' into a bool"),
+    Case(
+        "uav-eval",
+        ("--continue-past-goal=maybe", *EVAL),
+        "--continue_past_goal: Couldn't parse 'maybe' into a bool",
+        ("out",),
+    ),
     # uav-finetune
     Case(
         "uav-finetune",

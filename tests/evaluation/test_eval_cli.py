@@ -167,6 +167,7 @@ def test_help_explains_the_flags():
         "--shield.held_turn",
         "--shield.turn_room",
         "--resume",
+        "--continue_past_goal",
         "window_frontier (memoryless), random",
     ):
         assert flag in out

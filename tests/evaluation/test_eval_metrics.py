@@ -37,6 +37,8 @@ def _record(coverage: float, time_s: float, collided: bool, success: bool, **kw)
         termination=termination,
         coverage_at=kw.get("at", {60.0: coverage / 2, 1500.0: coverage}),
         auc=kw.get("auc", coverage / 2),
+        past_goal=kw.get("past_goal", False),
+        time_to_goal_s=kw.get("time_to_goal_s"),
     )
 
 
@@ -149,6 +151,26 @@ def test_summarize_reports_the_thesis_metrics():
     assert d["coverage_at"] == {"60": 30.0, "1500": 60.0}
     with pytest.raises(ValueError):
         summarize([])
+
+
+def test_the_time_to_the_goal_averages_the_episodes_flown_past_it_that_reached_it():
+    def past(coverage: float, time_s: float, collided: bool, to_goal: float | None):
+        return _record(
+            coverage, time_s, collided, to_goal is not None, past_goal=True, time_to_goal_s=to_goal
+        )
+
+    s = summarize([past(95.0, 1500.0, False, 300.0), past(90.0, 700.0, True, 500.0)])
+    assert s.time_to_goal.mean == pytest.approx(400.0)
+    assert s.time_to_goal.std == pytest.approx(math.sqrt(20000.0))
+    d = s.to_dict()
+    assert d["time_to_goal_mean"] == pytest.approx(400.0) and len(d["time_to_goal_ci95"]) == 2
+    none = summarize([past(40.0, 1500.0, False, None)]).to_dict()
+    assert none["time_to_goal_mean"] is None and none["time_to_goal_ci95"] == [None, None]
+    assert past(40.0, 1500.0, False, None).to_dict()["time_to_goal_s"] is None
+    # Episodes that end at the goal report no time to it: their time_s is that time.
+    ended = _record(80.0, 100.0, False, True)
+    assert "time_to_goal_s" not in ended.to_dict() and "past_goal" not in ended.to_dict()
+    assert not any(k.startswith("time_to_goal") for k in summarize([ended]).to_dict())
 
 
 def test_episode_record_to_dict_is_json_ready():

@@ -264,3 +264,46 @@ def test_a_floor_plan_file_is_named_and_seeded_by_its_name_field(tmp_path, monke
     ]
     with pytest.raises(ValueError, match="names 'open_room' twice"):
         plan_evaluation(EvalConfig(scene="a/room.yaml,b/room.yaml", output_dir=str(tmp_path)))
+
+
+def test_continue_past_goal_flies_on_and_reports_the_time_to_80_percent(tmp_path):
+    from uav_lerobot.evaluation.cli import main
+    from uav_lerobot.evaluation.report import read_episodes_csv
+
+    args = ["--policy=frontier,random", "--scenes=tiny", "--starts=2", "--time-limit-s=40"]
+    args += ["--workers=1", "--progress=false"]
+    stop, past = tmp_path / "stop", tmp_path / "past"
+    assert main([*args, f"--output-dir={stop}"]) == 0
+    assert main([*args, "--continue-past-goal=true", f"--output-dir={past}"]) == 0
+
+    def rows(out: Path, name: str) -> list[dict[str, str]]:
+        with (out / name).open() as f:
+            return list(csv.DictReader(f))
+
+    # Without the flag the files keep their columns.
+    assert "time_to_goal_s" not in rows(stop, "episodes.csv")[0]
+    assert "time_to_goal_mean" not in rows(stop, "results.csv")[0]
+    ended, went_on = rows(stop, "episodes.csv"), rows(past, "episodes.csv")
+    assert [a["termination"] for a in ended] == ["success"] * 2 + ["collision"] * 2
+    for a, b in zip(ended, went_on, strict=True):
+        assert (a["policy"], a["seed"], a["success"]) == (b["policy"], b["seed"], b["success"])
+        if a["termination"] == "success":  # the frontier expert: the same flight up to 80 %
+            assert b["time_to_goal_s"] == a["time_s"] and b["termination"] == "timeout"
+            assert float(b["time_s"]) == 40.0 and float(b["coverage"]) > float(a["coverage"])
+            assert float(b["return"]) > float(a["return"])  # the bonus once, then new cells
+        else:  # random actions collide before 80 %: nothing changes
+            assert b["time_to_goal_s"] == "" and a["termination"] == "collision"
+            assert {**a, "time_to_goal_s": ""} == b
+    assert [r.time_to_goal_s for r in read_episodes_csv(past / "episodes.csv")] == [
+        float(r["time_to_goal_s"]) if r["time_to_goal_s"] else None for r in went_on
+    ]
+    results = json.loads((past / "results.json").read_text())
+    assert results["config"]["continue_past_goal"] is True
+    frontier, random = results["overall"]["frontier"], results["overall"]["random"]
+    times = [float(r["time_to_goal_s"]) for r in went_on if r["policy"] == "frontier"]
+    assert frontier["time_to_goal_mean"] == pytest.approx(np.mean(times))
+    assert random["time_to_goal_mean"] is None and random["time_to_goal_ci95"] == [None, None]
+    assert [e["time_to_goal_s"] for e in results["episodes"]][2:] == [None, None]
+    md = (past / "results.md").read_text()
+    assert "| success % | time to 80 % s |" in md and "| random | tiny | " in md
+    assert "time to 80 %" not in (stop / "results.md").read_text()

@@ -66,6 +66,10 @@ class EvalConfig:
     controller: str = "ideal"
     # Episode time limit (s of sim time).
     time_limit_s: float = TIME_LIMIT_S
+    # Fly on past the goal (coverage 0.8, the thesis's success) until a collision or the time
+    # limit, so the coverage reached in the whole episode is reported, as the thesis's is;
+    # success still means reaching the goal, and the outputs add the time to it (time_to_goal_s).
+    continue_past_goal: bool = False
     # Comma-separated times (s) at which the mean coverage is reported (those <= the limit).
     coverage_times: str = ",".join(f"{t:g}" for t in DEFAULT_COVERAGE_TIMES)
     # Worker processes (1: run in this process).
@@ -135,6 +139,7 @@ class EvalPlan:
             seed=c.seed,
             device=c.device,
             record=self.record_root is not None,
+            continue_past_goal=c.continue_past_goal,
         )
 
 

@@ -2,9 +2,10 @@
 
 Per group of episodes (one policy on one scene): area coverage mean and std (%), episode time
 mean and std (s, until collision, timeout or success), collision rate (%), success rate (% of
-episodes ending with >= 80 % coverage), coverage at fixed times, the area under the
-coverage-vs-time curve normalised by the time limit, and 95 % confidence intervals (normal
-approximation for means, Wilson score intervals for rates).
+episodes whose coverage reached 80 %), coverage at fixed times, the area under the
+coverage-vs-time curve normalised by the time limit, the time to the goal (s, over the episodes
+that reached it), and 95 % confidence intervals (normal approximation for means, Wilson score
+intervals for rates).
 
 Conventions: coverages and rates are percentages; ``std`` is the sample standard deviation
 (``ddof=1``, 0 for a single episode). An episode's coverage curve is piecewise constant: the
@@ -36,10 +37,10 @@ class EpisodeRecord:
     start_index: int
     start_pose: tuple[float, float, float]  # x (m), y (m), yaw (rad)
     seed: int
-    coverage: float  # final area coverage, %
+    coverage: float  # final area coverage (when the episode ended), %
     time_s: float  # until collision, timeout or success
     collided: bool
-    success: bool  # final coverage >= the success threshold (80 %)
+    success: bool  # the coverage reached the success threshold (80 %)
     steps: int
     episode_return: float
     rooms_entered: int
@@ -48,10 +49,17 @@ class EpisodeRecord:
     auc: float = 0.0  # time-averaged coverage over [0, time limit], %
     shield_interventions: int | None = None  # steps the shield changed (None: not shielded)
     stalled_s: float = 0.0  # seconds at the end since the coverage last grew (stuck: ~ time_s)
+    past_goal: bool = False  # flown on past the goal to a collision or the time limit
+    # With past_goal: sim s when the coverage first reached 80 % (None: never).
+    time_to_goal_s: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dict (``return`` for the return, coverage-at keys as strings)."""
+        """JSON-ready dict (``return`` for the return, coverage-at keys as strings;
+        ``time_to_goal_s`` only for an episode flown past the goal: one that ends there
+        reaches it at its ``time_s``)."""
         d = asdict(self)
+        if not d.pop("past_goal"):
+            del d["time_to_goal_s"]
         d["return"] = d.pop("episode_return")
         d["start_pose"] = list(self.start_pose)
         d["coverage_at"] = {format_time(t): v for t, v in self.coverage_at.items()}
@@ -88,10 +96,13 @@ class GroupSummary:
     coverage_at: dict[float, float]
     auc: MeanStat
     return_mean: float
+    past_goal: bool = False  # episodes flown on past the goal
+    time_to_goal: MeanStat | None = None  # with past_goal: over those that reached it (None: none)
 
     def to_dict(self) -> dict[str, Any]:
-        """The ``results.json`` entry of this group (flat metric names)."""
-        return {
+        """The ``results.json`` entry of this group (flat metric names), with the time to the
+        goal for episodes flown past it (``None`` when none reached it)."""
+        d: dict[str, Any] = {
             "n_episodes": self.n_episodes,
             "coverage_mean": self.coverage.mean,
             "coverage_std": self.coverage.std,
@@ -110,6 +121,12 @@ class GroupSummary:
             "auc_ci95": list(self.auc.ci95),
             "return_mean": self.return_mean,
         }
+        if self.past_goal:
+            goal = self.time_to_goal
+            d["time_to_goal_mean"] = goal.mean if goal else None
+            d["time_to_goal_std"] = goal.std if goal else None
+            d["time_to_goal_ci95"] = list(goal.ci95) if goal else [None, None]
+        return d
 
 
 def format_time(t: float) -> str:
@@ -220,6 +237,7 @@ def summarize(records: Sequence[EpisodeRecord]) -> GroupSummary:
         raise ValueError("no episode to summarize")
     times = sorted(set().union(*(r.coverage_at for r in records)))
     coverage_at = {t: float(np.mean([r.coverage_at[t] for r in records])) for t in times}
+    to_goal = [r.time_to_goal_s for r in records if r.past_goal and r.time_to_goal_s is not None]
     return GroupSummary(
         n_episodes=len(records),
         coverage=mean_stat([r.coverage for r in records]),
@@ -230,4 +248,6 @@ def summarize(records: Sequence[EpisodeRecord]) -> GroupSummary:
         coverage_at=coverage_at,
         auc=mean_stat([r.auc for r in records]),
         return_mean=float(np.mean([r.episode_return for r in records])),
+        past_goal=any(r.past_goal for r in records),
+        time_to_goal=mean_stat(to_goal) if to_goal else None,
     )

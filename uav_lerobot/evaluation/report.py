@@ -168,12 +168,17 @@ def _episode_row(r: EpisodeRecord) -> dict[str, Any]:
 
 def write_episodes_csv(records: Sequence[EpisodeRecord], path: Path) -> None:
     """Write ``episodes.csv``: one row per episode, the start pose and coverage-at times as
-    columns (``start_x``, ``coverage_at_300s``, ...)."""
+    columns (``start_x``, ``coverage_at_300s``, ...), and ``time_to_goal_s`` for episodes
+    flown past the goal (empty for one that never reached it)."""
     _write_csv(path, [_episode_row(r) for r in records])
 
 
 def _optional_int(text: str) -> int | None:
     return int(text) if text else None
+
+
+def _optional_float(text: str) -> float | None:
+    return float(text) if text else None
 
 
 def _record_from_row(row: dict[str, str]) -> EpisodeRecord:
@@ -197,6 +202,8 @@ def _record_from_row(row: dict[str, str]) -> EpisodeRecord:
         auc=float(row["auc"]),
         shield_interventions=_optional_int(row.get("shield_interventions", "")),
         stalled_s=float(row.get("stalled_s") or 0.0),
+        past_goal="time_to_goal_s" in row,
+        time_to_goal_s=_optional_float(row.get("time_to_goal_s", "")),
     )
 
 
@@ -232,12 +239,22 @@ def markdown_report(result: EvaluationResult) -> str:
     ]
     if not result.complete:
         lines += ["**Interrupted: partial results (not every episode ran).**", ""]
-    lines += [
-        "Mean ± std over episodes; success = final coverage >= 80 %.",
-        "",
-        "| algorithm | scene | coverage % | time s | collision % | success % |",
-        "|---|---|---|---|---|---|",
-    ]
+    header = "| algorithm | scene | coverage % | time s | collision % | success % |"
+    if c.continue_past_goal:
+        lines += [
+            "Mean ± std over episodes, flown on past 80 % coverage to a collision or the time "
+            "limit; success = coverage reached 80 %, time to 80 % over the episodes that did.",
+            "",
+            header + " time to 80 % s |",
+            "|---|---|---|---|---|---|---|",
+        ]
+    else:
+        lines += [
+            "Mean ± std over episodes; success = final coverage >= 80 %.",
+            "",
+            header,
+            "|---|---|---|---|---|---|",
+        ]
     rows = [
         (scene, p, summaries[p][scene])
         for scene in scenes
@@ -245,10 +262,14 @@ def markdown_report(result: EvaluationResult) -> str:
         if scene in summaries[p]
     ]
     for scene, policy, s in rows:
-        lines.append(
+        line = (
             f"| {policy} | {scene} | {_pm(s.coverage.mean, s.coverage.std)} | "
             f"{_pm(s.time.mean, s.time.std)} | {s.collision.rate:.1f} | {s.success.rate:.1f} |"
         )
+        if c.continue_past_goal:
+            goal = s.time_to_goal
+            line += f" {_pm(goal.mean, goal.std) if goal else '-'} |"
+        lines.append(line)
     times = [format_time(t) for t in plan.coverage_times]
     lines += [
         "",

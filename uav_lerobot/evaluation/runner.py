@@ -22,6 +22,7 @@ from uav_lerobot.data.provenance import provenance_task
 from uav_lerobot.data.recorder import DEFAULT_TASK
 from uav_lerobot.envs.explore_env import ExploreEnv
 from uav_lerobot.envs.registration import TIME_LIMIT_S
+from uav_lerobot.envs.rewards import RewardWeights
 from uav_lerobot.evaluation.metrics import EpisodeRecord, coverage_curve_stats, stalled_time
 from uav_lerobot.evaluation.policies import PilotFactory, PolicySpec, make_pilot_factory
 from uav_lerobot.evaluation.visitation import PackedMask, observed_mask, swept_mask
@@ -54,6 +55,7 @@ class RunSettings:
     seed: int = 0
     device: str = "cpu"
     record: bool = False  # keep every frame (envs then give all observation keys)
+    continue_past_goal: bool = False  # episodes go on past 80 % coverage (RewardWeights)
 
     def scene_file(self, scene: str) -> str:
         """What scene ``scene`` (a name) loads from."""
@@ -87,10 +89,10 @@ def episode_seed(base_seed: int, scene: str, start_index: int) -> int:
     return zlib.crc32(f"{base_seed}:{scene}:{start_index}".encode()) & 0x7FFFFFFF
 
 
-def _termination(info: dict) -> str:
+def _termination(info: dict, truncated: bool) -> str:
     if info["collided"]:
         return "collision"
-    return "success" if info["is_success"] else "timeout"
+    return "timeout" if truncated else "success"
 
 
 def run_episode(
@@ -128,9 +130,10 @@ def run_episode(
     pilot = pilot_factory(seed)
     pilot.reset(env)
     coverages = [info["coverage"]]
+    time_to_goal_s = 0.0 if info["is_success"] else None
     total_return = 0.0
     interventions = 0
-    done = False
+    done = truncated = False
     while not done:
         action = pilot.act(env, obs)
         next_obs, reward, terminated, truncated, next_info = flown.step(action)
@@ -151,8 +154,11 @@ def run_episode(
             )
         total_return += reward
         coverages.append(next_info["coverage"])
+        if time_to_goal_s is None and next_info["is_success"]:
+            time_to_goal_s = float(next_info["time_s"])
         obs, info = next_obs, next_info
     pilot.close()
+    past_goal = env.reward_weights.continue_past_goal
     at, auc = coverage_curve_stats(
         [100.0 * c for c in coverages], env.clock.policy_dt, env.time_limit_s, coverage_times
     )
@@ -169,11 +175,13 @@ def run_episode(
         steps=len(coverages) - 1,
         episode_return=float(total_return),
         rooms_entered=int(info["rooms_entered"]),
-        termination=_termination(info),
+        termination=_termination(info, truncated),
         coverage_at=at,
         auc=auc,
         shield_interventions=None if shield is None else interventions,
         stalled_s=stalled_time(coverages, env.clock.policy_dt),
+        past_goal=past_goal,
+        time_to_goal_s=time_to_goal_s if past_goal else None,
     )
     return record, list(env.trajectory), recording
 
@@ -194,6 +202,7 @@ class EpisodeWorker:
                 scene=self.settings.scene_file(scene),
                 observations=observations,
                 controller=self.settings.controller,
+                reward_weights=RewardWeights(continue_past_goal=self.settings.continue_past_goal),
                 time_limit_s=self.settings.time_limit_s,
             )
             self._envs[(scene, keys)] = env
