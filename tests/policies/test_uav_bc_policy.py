@@ -169,7 +169,7 @@ def test_a_box_below_zero_forward_lets_regression_reach_a_full_stop(make_config)
         raw = _raw_batch()
         raw["action"][:, 0] = 0.0
         batch = pre(raw)
-        return _fit(policy, batch, steps=60)[:, 0]
+        return _fit(policy, batch, steps=150)[:, 0]
 
     assert (fitted_forward((0.0, -1.0)) > 0.0).all()
     assert (fitted_forward((-0.3, -1.0)) <= 0.0).mean(dtype=torch.float32) >= 0.5

@@ -39,8 +39,9 @@ class PolicySection:
     # convnext_gap (the thesis's ConvNeXt); a checkpoint brings its own.
     encoder: str = "cnn"
     # A new policy's occupancy map input: 2x2-block class fractions (2) or cell by cell (1, the
-    # thesis's); a checkpoint brings its own.
-    map_pool: int = 2
+    # thesis's); unset: the encoder's default (cnn 2, convnext_gap 1); a checkpoint brings its
+    # own.
+    map_pool: int | None = None
     # Width of the linear projection of a new policy's 1-D inputs (0: concatenated as they
     # are, the thesis's layout); a checkpoint brings its own.
     flat_features: int = 64
@@ -197,10 +198,11 @@ class FinetuneConfig:
     seed: int = 0
     # Torch intra-op threads for the updates.
     threads: int = 2
-    # Network size of a new policy (from scratch): uav_bc's defaults.
+    # Network size of a new policy (from scratch): uav_bc's defaults (encoder_dims empty: the
+    # encoder's own, cnn 32-64, convnext_gap 16-32-64).
     feature_dim: int = 128
     hidden_dims: tuple[int, ...] = (256, 128)
-    encoder_dims: tuple[int, ...] = (16, 32, 64)
+    encoder_dims: tuple[int, ...] = ()
     encoder_depths: tuple[int, ...] = (1, 1, 1)
     progress: bool = True
 
@@ -216,10 +218,11 @@ class FinetuneConfig:
             raise ValueError(
                 f"--policy.encoder={self.policy.encoder!r}: use one of {', '.join(ENCODERS)}"
             )
-        try:
-            check_map_pool(self.policy.map_pool)
-        except ValueError as e:
-            raise ValueError(f"--policy.{e}") from None
+        if self.policy.map_pool is not None:
+            try:
+                check_map_pool(self.policy.map_pool)
+            except ValueError as e:
+                raise ValueError(f"--policy.{e}") from None
         resolve_device(self.policy.device)
 
     def _check_eval_scenes(self) -> None:

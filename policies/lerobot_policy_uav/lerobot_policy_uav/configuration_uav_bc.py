@@ -41,15 +41,17 @@ class UAVBCConfig(PreTrainedConfig):
     # or convnext_gap (the thesis's ConvNeXt with global average pooling). docs/sac.md.
     encoder: str = "cnn"
     # The occupancy map enters the encoder cell by cell (1, the thesis's) or as the class
-    # fractions of 2x2 blocks (2: a 32x32 input, a quarter of the encoder's input).
-    map_pool: int = 2
+    # fractions of 2x2 blocks (2: a 32x32 input, a quarter of the size). Unset: the encoder's
+    # default, 2 for cnn, 1 for convnext_gap.
+    map_pool: int | None = None
     # Features per image input out of its encoder.
     feature_dim: int = 128
     # Encoder widths: cnn, the stem's then one stride-2 conv's per further entry; convnext_gap,
-    # one stage per entry with encoder_depths blocks each (cnn ignores encoder_depths).
-    encoder_dims: tuple[int, ...] = (16, 32, 64)
+    # one stage per entry with encoder_depths blocks each (cnn ignores encoder_depths). Empty:
+    # the encoder's default, 32-64 for cnn, 16-32-64 for convnext_gap.
+    encoder_dims: tuple[int, ...] = ()
     encoder_depths: tuple[int, ...] = (1, 1, 1)
-    # Patchify stem: kernel = stride (64x64 map -> 16x16 at 4).
+    # Patchify stem: kernel = stride (at 4: the 32x32 pooled map -> 8x8, a full 64x64 -> 16x16).
     stem_stride: int = 4
     # Actor MLP widths.
     hidden_dims: tuple[int, ...] = (256, 128)
@@ -117,7 +119,9 @@ class UAVBCConfig(PreTrainedConfig):
             raise ValueError(
                 f"uav_bc uses one observation step, got n_obs_steps={self.n_obs_steps}"
             )
-        self.network_spec()  # validates the network shape fields
+        # The encoder's defaults are written into the config, so config.json holds the network.
+        spec = self.network_spec()  # validates the network shape fields
+        self.encoder_dims, self.map_pool = spec.encoder_dims, spec.map_pool
 
     def network_spec(self) -> UAVNetworkSpec:
         """The network shape this config describes (shared with ``uav_sac``)."""

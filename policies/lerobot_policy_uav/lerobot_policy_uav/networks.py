@@ -35,6 +35,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import torch
 import torch.nn.functional as F
@@ -44,29 +45,44 @@ from lerobot_policy_uav.observations import InputSpec, check_map_pool, input_spe
 
 #: Image encoders by ``--policy.encoder`` name (the first is the default).
 ENCODERS = ("cnn", "convnext_gap")
+#: What ``encoder_dims`` and ``map_pool`` are when not given, per encoder: the CNN reads the
+#: 2x2-pooled map (32x32 -> 8x8 -> 4x4 at 32-64 channels, which fits an expert as well as the
+#: full map does: ``lab/probe_map_pool.py``); the ConvNeXt is the thesis's, on the full map.
+ENCODER_DEFAULTS: dict[str, dict[str, Any]] = {
+    "cnn": {"encoder_dims": (32, 64), "map_pool": 2},
+    "convnext_gap": {"encoder_dims": (16, 32, 64), "map_pool": 1},
+}
+
+
+def encoder_default(encoder: str, field: str) -> Any:
+    """``field``'s value for ``encoder`` when none is given (:data:`ENCODER_DEFAULTS`)."""
+    return ENCODER_DEFAULTS[encoder][field]
 
 
 @dataclass(frozen=True)
 class UAVNetworkSpec:
-    """Everything that fixes the network's shape (and so its state dict)."""
+    """Everything that fixes the network's shape (and so its state dict). ``encoder_dims=()``
+    and ``map_pool=None`` take the encoder's defaults (:data:`ENCODER_DEFAULTS`)."""
 
     observations: str = "O4"
     encoder: str = "cnn"
     feature_dim: int = 128
-    encoder_dims: tuple[int, ...] = (16, 32, 64)
+    encoder_dims: tuple[int, ...] = ()
     encoder_depths: tuple[int, ...] = (1, 1, 1)
     stem_stride: int = 4
     hidden_dims: tuple[int, ...] = (256, 128)
     flat_features: int = 64
-    map_pool: int = 1
+    map_pool: int | None = None
 
     def __post_init__(self) -> None:
         input_specs(self.observations)  # validates the set name
-        check_map_pool(self.map_pool)
         if self.encoder not in ENCODERS:
             raise ValueError(f"unknown encoder {self.encoder!r}: use one of {', '.join(ENCODERS)}")
         if not self.encoder_dims:
-            raise ValueError("encoder_dims must not be empty")
+            object.__setattr__(self, "encoder_dims", encoder_default(self.encoder, "encoder_dims"))
+        if self.map_pool is None:
+            object.__setattr__(self, "map_pool", encoder_default(self.encoder, "map_pool"))
+        check_map_pool(self.map_pool)
         if self.encoder == "convnext_gap" and len(self.encoder_dims) != len(self.encoder_depths):
             raise ValueError("convnext_gap needs encoder_dims and encoder_depths equally long")
         if not self.hidden_dims:
