@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import pytest
 import torch
 from lerobot.configs import PreTrainedConfig
@@ -44,6 +46,21 @@ def test_defaults_follow_the_thesis() -> None:
     assert config.get_scheduler_preset() is None
     assert config.push_to_hub is False
     assert config.sample_actions is False
+
+
+@pytest.mark.parametrize(
+    ("encoder", "dims", "map_pool"), [("cnn", (32, 64), 2), ("convnext_gap", (16, 32, 64), 1)]
+)
+def test_each_encoder_brings_its_own_widths_and_map_input_into_the_config(
+    encoder: str, dims: tuple[int, ...], map_pool: int, tmp_path
+) -> None:
+    config = UAVBCConfig(device="cpu", encoder=encoder)
+    assert (tuple(config.encoder_dims), config.map_pool) == (dims, map_pool)
+    config._save_pretrained(tmp_path)  # config.json holds the network, not "the default"
+    saved = json.loads((tmp_path / "config.json").read_text())
+    assert (tuple(saved["encoder_dims"]), saved["map_pool"]) == (dims, map_pool)
+    given = UAVBCConfig(device="cpu", encoder=encoder, encoder_dims=(8, 16, 32), map_pool=2)
+    assert (tuple(given.encoder_dims), given.map_pool) == ((8, 16, 32), 2)
 
 
 def test_unknown_observation_set_is_refused() -> None:
