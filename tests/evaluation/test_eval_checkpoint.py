@@ -255,3 +255,35 @@ def test_sampled_actions_are_seeded_per_episode_and_labelled(tmp_path, tiny_sac_
     assert sampled["sac+sampled"] != deterministic["sac"]
     assert list(flights("named", "--label=mine")) == ["mine"]
     assert flights("again", "--sample-actions=true") == sampled  # the same draws per episode
+
+
+def test_seeds_labelled_name_at_tag_are_reported_each_and_pooled(tmp_path, tiny_sac_network):
+    import torch
+
+    from uav_lerobot.evaluation.cli import main
+    from uav_lerobot.evaluation.metrics import summarize
+    from uav_lerobot.evaluation.report import read_episodes_csv
+    from uav_lerobot.rl.policy import new_policy
+
+    models = []
+    for seed in (0, 1):
+        torch.manual_seed(seed)
+        bundle = new_policy("O4", 0.2, True, tiny_sac_network)
+        models.append(tmp_path / f"sac_{seed}" / "pretrained_model")
+        for part in (bundle.policy, bundle.preprocessor, bundle.postprocessor):
+            part.save_pretrained(models[-1])
+    args = [f"--policy.path={m}" for m in models]
+    args += ["--scenes=tiny", "--starts=2", "--time-limit-s=10", "--workers=1", "--progress=false"]
+    out = tmp_path / "eval"
+    assert main([*args, "--label=sac@seed0,sac@seed1", f"--output-dir={out}"]) == 0
+    results = json.loads((out / "results.json").read_text())
+    assert list(results["results"]) == ["sac@seed0", "sac@seed1", "sac"]
+    assert results["seed_pools"] == {"sac": ["sac@seed0", "sac@seed1"]}
+    episodes = read_episodes_csv(out / "episodes.csv")
+    assert results["overall"]["sac"] == summarize(episodes).to_dict()
+    assert results["overall"]["sac"]["n_episodes"] == 4
+    assert "| sac (pooled, 2 seeds) | tiny |" in (out / "results.md").read_text()
+
+    clash = tmp_path / "clash"
+    assert main([*args, "--label=sac@seed0,sac", f"--output-dir={clash}"]) == 2
+    assert not clash.exists()

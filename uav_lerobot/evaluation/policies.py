@@ -7,6 +7,7 @@ from the episode.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -30,6 +31,21 @@ if TYPE_CHECKING:
 
 #: Built-in baselines accepted by ``--policy``.
 BUILTIN_POLICIES: tuple[str, ...] = ("frontier", "window_frontier", "random")
+#: A ``--label`` ``<name>@<tag>`` (e.g. ``bc_sac@seed1``) names one training seed of ``<name>``:
+#: the tables add a ``<name>`` row pooled over the episodes of all its seeds (suffixes such as
+#: ``+sampled`` or a shield's stay on the pooled name).
+_SEED_LABEL = re.compile(r"^(?P<name>[^@]+)@(?P<tag>[^@+#]+)(?P<suffix>.*)$")
+
+
+def seed_pools(labels: Sequence[str]) -> dict[str, list[str]]:
+    """``{pooled name: [its labels]}`` for the labels ``<name>@<tag><suffix>``, in the labels'
+    order; the pooled name is ``<name><suffix>``."""
+    pools: dict[str, list[str]] = {}
+    for label in labels:
+        match = _SEED_LABEL.match(label)
+        if match:
+            pools.setdefault(match["name"] + match["suffix"], []).append(label)
+    return pools
 #: Observation set of the baselines unless ``--observations`` says otherwise.
 DEFAULT_OBSERVATIONS = "O4"
 
@@ -112,7 +128,8 @@ def resolve_policies(
     ``frontier_mode`` (labelled ``frontier_<mode>`` unless ``standard``). With ``shield`` every
     policy flies through that footprint shield, its label ending in :func:`shield_label`. With
     ``sample_actions`` checkpoints draw their actions from their distribution, labelled
-    ``+sampled`` (the baselines are unchanged). Checkpoint ``i`` is labelled ``labels[i]``,
+    ``+sampled`` (the baselines are unchanged). Labels ``<name>@<tag>`` are seeds of ``<name>``
+    (:func:`seed_pools`), a name no other policy may have. Checkpoint ``i`` is labelled ``labels[i]``,
     else by :func:`~uav_lerobot.evaluation.checkpoint.default_label` (``bc``, ``sac``,
     ``bc_sac``); a repeated label gets ``#2``, ``#3``... Raises ``ValueError`` for unknown
     baselines or modes, unreadable checkpoints or unsupported policy types, more labels than
@@ -185,6 +202,13 @@ def resolve_policies(
         if seen[spec.name] > 1:
             spec = PolicySpec(**{**spec.__dict__, "name": f"{spec.name}#{seen[spec.name]}"})
         unique.append(spec)
+    names = [spec.name for spec in unique]
+    for pooled, members in seed_pools(names).items():
+        if pooled in names:
+            raise ValueError(
+                f"--label {pooled!r} is also the pooled name of the seeds {', '.join(members)}: "
+                "rename one of them"
+            )
     return unique
 
 

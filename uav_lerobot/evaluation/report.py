@@ -15,6 +15,7 @@ from typing import Any
 
 from uav_lerobot.evaluation.config import EvalPlan
 from uav_lerobot.evaluation.metrics import EpisodeRecord, GroupSummary, format_time, summarize
+from uav_lerobot.evaluation.policies import seed_pools
 from uav_lerobot.evaluation.visitation import VisitationMap
 
 #: Name of the pooled group (all scenes of a policy) in the tables.
@@ -37,20 +38,33 @@ class EvaluationResult:
     complete: bool = True
     wall_time_s: float = 0.0
 
+    @property
+    def seed_pools(self) -> dict[str, list[str]]:
+        """``{pooled name: labels}`` of the policies labelled as seeds (``<name>@<tag>``)."""
+        return seed_pools([p.name for p in self.plan.policies])
+
     def summaries(self) -> dict[str, dict[str, GroupSummary]]:
-        """Per policy: per scene (in plan order, only those with episodes) and pooled (``all``)."""
+        """Per policy: per scene (in plan order, only those with episodes) and pooled (``all``);
+        after the last seed of a :attr:`seed_pools` name, that name over all its seeds."""
         out: dict[str, dict[str, GroupSummary]] = {}
+        last_seed = {members[-1]: name for name, members in self.seed_pools.items()}
         for spec in self.plan.policies:
-            mine = [r for r in self.records if r.policy == spec.name]
-            groups = {}
-            for scene in self.plan.scenes:
-                episodes = [r for r in mine if r.scene == scene]
-                if episodes:
-                    groups[scene] = summarize(episodes)
-            if mine:
-                groups[ALL_SCENES] = summarize(mine)
-            out[spec.name] = groups
+            out[spec.name] = self._groups({spec.name})
+            if spec.name in last_seed:
+                name = last_seed[spec.name]
+                out[name] = self._groups(set(self.seed_pools[name]))
         return out
+
+    def _groups(self, policies: set[str]) -> dict[str, GroupSummary]:
+        mine = [r for r in self.records if r.policy in policies]
+        groups = {}
+        for scene in self.plan.scenes:
+            episodes = [r for r in mine if r.scene == scene]
+            if episodes:
+                groups[scene] = summarize(episodes)
+        if mine:
+            groups[ALL_SCENES] = summarize(mine)
+        return groups
 
 
 def _package_version() -> str:
@@ -119,6 +133,7 @@ def results_dict(result: EvaluationResult) -> dict[str, Any]:
             for policy, groups in summaries.items()
             if ALL_SCENES in groups
         },
+        **({"seed_pools": result.seed_pools} if result.seed_pools else {}),
         "episodes": [r.to_dict() for r in result.records],
     }
 
@@ -237,6 +252,8 @@ def markdown_report(result: EvaluationResult) -> str:
         f"{result.wall_time_s:.0f} s wall time.",
         "",
     ]
+    for name, members in result.seed_pools.items():
+        lines += [f"{name} pools the episodes of its seeds {', '.join(members)}.", ""]
     if not result.complete:
         lines += ["**Interrupted: partial results (not every episode ran).**", ""]
     header = "| algorithm | scene | coverage % | time s | collision % | success % |"
@@ -255,8 +272,10 @@ def markdown_report(result: EvaluationResult) -> str:
             header,
             "|---|---|---|---|---|---|",
         ]
+    pools = result.seed_pools
+    named = {p: f"{p} (pooled, {len(pools[p])} seeds)" if p in pools else p for p in summaries}
     rows = [
-        (scene, p, summaries[p][scene])
+        (scene, named[p], summaries[p][scene])
         for scene in scenes
         for p in summaries
         if scene in summaries[p]
