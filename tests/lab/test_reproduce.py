@@ -283,6 +283,7 @@ def _read_cmdline(path: Path) -> str:
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(1200)  # ~7 min alone; every stage's real CLIs, so twice that under load
 def test_quick_reproduction_runs_every_stage_then_skips_them(tmp_path: Path, capsys) -> None:
     out = tmp_path / "repro"
     assert main(["--preset=quick", f"--output_dir={out}", "--workers=1"]) == 0
