@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import hashlib
+import json
+
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -48,3 +51,16 @@ def test_some_seeds_have_a_second_corridor() -> None:
 def test_bad_seed(bad: object) -> None:
     with pytest.raises(ValueError, match="non-negative integer"):
         generate_floor_plan(bad)  # type: ignore[arg-type]
+
+
+#: sha256 of the plans of these seeds (``to_dict`` as sorted JSON, in this order): the held-out
+#: and validation floors behind committed results must never change.
+FINGERPRINT_SEEDS = (0, 1, 2, 3, 4, 101, *range(201, 213), *range(301, 325))
+FINGERPRINT = "3031dc8a3bfd42ffead332235dfeb677cc425ee9e313ebb74564541295e32c48"
+
+
+def test_generated_floors_are_unchanged() -> None:
+    digest = hashlib.sha256()
+    for seed in FINGERPRINT_SEEDS:
+        digest.update(json.dumps(generate_floor_plan(seed).to_dict(), sort_keys=True).encode())
+    assert digest.hexdigest() == FINGERPRINT
