@@ -7,13 +7,16 @@ to its corridor, some neighbours get a door between them. Desks, tables and tall
 in the rooms, away from doorways, always leaving room to spawn. Fifteen evaluation positions
 (x 4 yaws) are spread over the rooms, so generated floors can be evaluated like test floors.
 
-Lengths are drawn as integer decimetres, so shared walls line up exactly.
+Lengths are drawn as integer decimetres, so shared walls line up exactly. The building blocks
+(room tiling, doors, furnishing, evaluation starts, :func:`assemble_plan`) and
+:class:`OfficeRanges` also serve the other floor families (:mod:`uav_lerobot.scenes.families`).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -37,13 +40,6 @@ from uav_lerobot.scenes.validation import DOORWAY_KEEPOUT, validate_floor_plan
 
 WALL_THICKNESS = 0.12
 _DM = 10  # decimetres per metre
-_ROOM_SIDE_DM = (30, 90)
-_ROOM_DEPTH_MAX_DM = 80
-_ROOM_MIN_AREA_DM2 = 1800  # 18 m2 = 3 x 6 m
-_CORRIDOR_WIDTH_DM = (20, 30)
-_SPINE_LENGTH_DM = (60, 150)
-_CORRIDOR_MAX_LENGTH_DM = 150
-_DOOR_WIDTH_DM = (10, 20)
 _FURNITURE_GAP = 0.3  # m between furniture pieces
 _DOOR_EXTRA_KEEPOUT = 0.2  # m beyond the validation keep-out, also along the wall
 _MIN_SPAWN_CELLS = 100  # 0.1 m cells of guaranteed spawn area left in each room
@@ -53,6 +49,38 @@ N_START_POSITIONS = 15
 START_YAWS_DEG = (0.0, 90.0, 180.0, 270.0)
 #: A furniture kind: (name, length range, depth range, height range), metres.
 _Piece = tuple[str, tuple[float, float], tuple[float, float], tuple[float, float]]
+#: An inclusive integer range of decimetres.
+DmRange = tuple[int, int]
+
+
+@dataclass(frozen=True)
+class OfficeRanges:
+    """The ranges of a corridor-and-rooms layout (:func:`office_layout`), in decimetres."""
+
+    #: Width of each corridor segment.
+    corridor_width_dm: DmRange = (20, 30)
+    #: Length of the spine (the corridor along x).
+    spine_length_dm: DmRange = (60, 150)
+    #: Length of the leg beyond the spine's width, and the leg's longest total length.
+    leg_length_dm: DmRange = (30, 150)
+    #: Clear width of every door.
+    door_width_dm: DmRange = (10, 20)
+    #: Side of a room along its corridor (and the shortest side across).
+    room_side_dm: DmRange = (30, 90)
+    #: Longest side of a room across its corridor.
+    room_depth_max_dm: int = 80
+    #: Smallest room area (dm2).
+    room_min_area_dm2: int = 1800
+    #: Chance of a door between neighbouring rooms on one side of the spine.
+    neighbour_door_probability: float = 0.35
+    #: Chance of a leg at the spine's east end (an L).
+    leg_probability: float = 0.5
+    #: Chance that a leg also runs past the spine on the other side (a T).
+    tee_probability: float = 0.0
+
+
+#: The thesis's training ranges: the ``gen:<seed>`` floors.
+OFFICE = OfficeRanges()
 
 
 def generate_floor_plan(seed: int) -> FloorPlan:
@@ -60,27 +88,48 @@ def generate_floor_plan(seed: int) -> FloorPlan:
 
     The same seed always gives the same plan; ``seed`` must be a non-negative integer.
     """
+    check_seed(seed)
+    rng = np.random.default_rng(seed)
+    spaces, doors = office_layout(rng, OFFICE)
+    return assemble_plan(
+        f"gen:{seed}", f"Procedural office floor (seed {seed})", rng, spaces, doors
+    )
+
+
+def check_seed(seed: object) -> None:
+    """Raise ``ValueError`` unless ``seed`` is a non-negative integer."""
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ValueError(f"generator seed must be a non-negative integer, got {seed!r}")
-    rng = np.random.default_rng(seed)
-    spaces, doors = _layout(rng)
+
+
+def assemble_plan(
+    name: str,
+    title: str,
+    rng: np.random.Generator,
+    spaces: list[Space],
+    doors: list[Door],
+    fixtures: tuple[Furniture, ...] = (),
+) -> FloorPlan:
+    """The validated plan ``name`` of ``spaces`` and ``doors``: ``fixtures`` (e.g. pillars)
+    first, then furniture drawn from ``rng`` around them, then the evaluation starts; the
+    description begins with ``title``."""
     plan = FloorPlan(
-        name=f"gen:{seed}",
+        name=name,
         split="generated",
         rooms=tuple(spaces),
         doors=tuple(doors),
         wall_thickness=WALL_THICKNESS,
-        source=f"gen:{seed}",
+        source=name,
     )
-    plan = dataclasses.replace(plan, furniture=tuple(_furnish(plan, rng)))
-    starts = EvaluationStarts(tuple(_start_positions(plan)), START_YAWS_DEG)
+    plan = dataclasses.replace(plan, furniture=(*fixtures, *furnish(plan, rng, fixtures)))
+    starts = EvaluationStarts(tuple(start_positions(plan)), START_YAWS_DEG)
     n_rooms = len(spawn_spaces(plan))
     area = sum(s.rect.width * s.rect.height for s in plan.rooms)
     plan = dataclasses.replace(
         plan,
         evaluation_starts=starts,
         description=(
-            f"Procedural office floor (seed {seed}): {len(plan.rooms) - n_rooms} corridor "
+            f"{title}: {len(plan.rooms) - n_rooms} corridor "
             f"segment(s), {n_rooms} rooms, {area:.0f} m2."
         ),
     )
@@ -88,13 +137,14 @@ def generate_floor_plan(seed: int) -> FloorPlan:
     return plan
 
 
-def _m(dm: int) -> float:
+def metres(dm: int) -> float:
+    """``dm`` decimetres in metres."""
     return dm / _DM
 
 
-def _tile(rng: np.random.Generator, total: int) -> list[int]:
-    """Split ``total`` decimetres into room widths within ``_ROOM_SIDE_DM``."""
-    lo, hi = _ROOM_SIDE_DM
+def tile(rng: np.random.Generator, total: int, side_dm: DmRange = OFFICE.room_side_dm) -> list[int]:
+    """Split ``total`` decimetres into room widths within ``side_dm``."""
+    lo, hi = side_dm
     k = int(rng.integers(math.ceil(total / hi), total // lo + 1))
     widths, left = [], total
     for i in range(k - 1):
@@ -105,12 +155,18 @@ def _tile(rng: np.random.Generator, total: int) -> list[int]:
     return [*widths, left]
 
 
-def _depth(rng: np.random.Generator, width: int) -> int:
-    low = max(_ROOM_SIDE_DM[0], math.ceil(_ROOM_MIN_AREA_DM2 / width))
-    return int(rng.integers(low, _ROOM_DEPTH_MAX_DM + 1))
+def _depth(rng: np.random.Generator, width: int, ranges: OfficeRanges) -> int:
+    low = max(ranges.room_side_dm[0], math.ceil(ranges.room_min_area_dm2 / width))
+    return int(rng.integers(low, ranges.room_depth_max_dm + 1))
 
 
-def _door(
+def widest_door_dm(wall_length: float) -> int:
+    """The widest door (dm, with a decimetre to spare) that fits a shared wall of
+    ``wall_length`` metres between its corner walls and with both jambs."""
+    return int((wall_length - WALL_THICKNESS - 2 * JAMB_WIDTH) * _DM) - 1
+
+
+def door(
     rng: np.random.Generator,
     ident: str,
     a: str,
@@ -119,82 +175,107 @@ def _door(
     line: float,
     lo: float,
     hi: float,
-    max_width_dm: int = _DOOR_WIDTH_DM[1],
+    width_dm: DmRange = OFFICE.door_width_dm,
 ) -> Door:
-    """A door of random width on wall ``line`` within the shared interval ``[lo, hi]``."""
-    width = _m(int(rng.integers(_DOOR_WIDTH_DM[0], max_width_dm + 1)))
+    """A door of random width in ``width_dm`` on wall ``line`` (along ``axis``) within the
+    shared interval ``[lo, hi]``, which must be long enough for the widest."""
+    width = metres(int(rng.integers(width_dm[0], width_dm[1] + 1)))
     slack = WALL_THICKNESS / 2 + width / 2 + JAMB_WIDTH + 0.01
     along = round(float(rng.uniform(lo + slack, hi - slack)), 2)
     center = (along, line) if axis == "x" else (line, along)
     return Door(ident, (a, b), center, width)
 
 
-def _layout(rng: np.random.Generator) -> tuple[list[Space], list[Door]]:
-    """Corridor spine with rooms both sides, optionally an L-leg with rooms on its east side."""
-    cw = int(rng.integers(_CORRIDOR_WIDTH_DM[0], _CORRIDOR_WIDTH_DM[1] + 1))
-    length = int(rng.integers(_SPINE_LENGTH_DM[0], _SPINE_LENGTH_DM[1] + 1))
-    spaces = [Space("corridor", "corridor", Rect(0.0, 0.0, _m(length), _m(cw)))]
+def office_layout(rng: np.random.Generator, ranges: OfficeRanges) -> tuple[list[Space], list[Door]]:
+    """Corridor spine with rooms both sides, optionally a leg (an L or a T) with rooms on its
+    east side."""
+    m = metres
+    cw = int(rng.integers(ranges.corridor_width_dm[0], ranges.corridor_width_dm[1] + 1))
+    length = int(rng.integers(ranges.spine_length_dm[0], ranges.spine_length_dm[1] + 1))
+    spaces = [Space("corridor", "corridor", Rect(0.0, 0.0, m(length), m(cw)))]
     doors: list[Door] = []
+    widths = ranges.door_width_dm
     for side, label in ((1, "n"), (-1, "s")):
         x, previous = 0, None
-        for k, w in enumerate(_tile(rng, length)):
-            d = _depth(rng, w)
+        for k, w in enumerate(tile(rng, length, ranges.room_side_dm)):
+            d = _depth(rng, w, ranges)
             y0, y1 = (cw, cw + d) if side > 0 else (-d, 0)
-            room = Space(f"office_{label}{k + 1}", "room", Rect(_m(x), _m(y0), _m(x + w), _m(y1)))
+            room = Space(f"office_{label}{k + 1}", "room", Rect(m(x), m(y0), m(x + w), m(y1)))
             spaces.append(room)
-            line = _m(cw) if side > 0 else 0.0
+            line = m(cw) if side > 0 else 0.0
             doors.append(
-                _door(rng, f"d_{room.id}", room.id, "corridor", "x", line, _m(x), _m(x + w))
+                door(rng, f"d_{room.id}", room.id, "corridor", "x", line, m(x), m(x + w), widths)
             )
-            if previous is not None and rng.random() < 0.35:
+            if previous is not None and rng.random() < ranges.neighbour_door_probability:
                 pr = previous.rect
                 lo, hi = (
-                    (_m(cw), min(pr.y1, room.rect.y1))
+                    (m(cw), min(pr.y1, room.rect.y1))
                     if side > 0
                     else (max(pr.y0, room.rect.y0), 0.0)
                 )
-                doors.append(
-                    _door(
-                        rng, f"d_{previous.id}_{room.id}", previous.id, room.id, "y", _m(x), lo, hi
-                    )
-                )
+                ident = f"d_{previous.id}_{room.id}"
+                doors.append(door(rng, ident, previous.id, room.id, "y", m(x), lo, hi, widths))
             previous = room
             x += w
-    if rng.random() < 0.5:
-        spaces, doors = _add_leg(rng, spaces, doors, length, cw)
+    if rng.random() < ranges.leg_probability:
+        spaces, doors = _add_leg(rng, spaces, doors, length, cw, ranges)
     return spaces, doors
 
 
 def _add_leg(
-    rng: np.random.Generator, spaces: list[Space], doors: list[Door], x_dm: int, cw: int
+    rng: np.random.Generator,
+    spaces: list[Space],
+    doors: list[Door],
+    x_dm: int,
+    cw: int,
+    ranges: OfficeRanges,
 ) -> tuple[list[Space], list[Door]]:
-    """A second corridor segment at the spine's east end, running north or south, with rooms."""
-    lw = int(rng.integers(_CORRIDOR_WIDTH_DM[0], _CORRIDOR_WIDTH_DM[1] + 1))
-    extra = int(rng.integers(_ROOM_SIDE_DM[0], _CORRIDOR_MAX_LENGTH_DM - cw + 1))
-    y0, y1 = (0, cw + extra) if rng.random() < 0.5 else (-extra, cw)
-    leg = Space("corridor_east", "corridor", Rect(_m(x_dm), _m(y0), _m(x_dm + lw), _m(y1)))
+    """A second corridor segment at the spine's east end, running north or south (or, a T,
+    both), with rooms along its east side."""
+    m = metres
+    lw = int(rng.integers(ranges.corridor_width_dm[0], ranges.corridor_width_dm[1] + 1))
+    longest = ranges.leg_length_dm[1]
+    extra = int(rng.integers(ranges.leg_length_dm[0], longest - cw + 1))
+    north = rng.random() < 0.5
+    y0, y1 = (0, cw + extra) if north else (-extra, cw)
+    shortest = ranges.room_side_dm[0]
+    tee_fits = longest - cw - extra >= shortest
+    if ranges.tee_probability and tee_fits and rng.random() < ranges.tee_probability:
+        other = int(rng.integers(shortest, longest - cw - extra + 1))
+        y0, y1 = (-other, y1) if north else (y0, cw + other)
+    leg = Space("corridor_east", "corridor", Rect(m(x_dm), m(y0), m(x_dm + lw), m(y1)))
     # The spine's end wall is only `cw` long: leave room for the corner walls and jambs.
-    max_w = min(_DOOR_WIDTH_DM[1], int((_m(cw) - WALL_THICKNESS - 2 * JAMB_WIDTH) * _DM) - 1)
+    end_widths = (ranges.door_width_dm[0], min(ranges.door_width_dm[1], widest_door_dm(m(cw))))
     doors = [
         *doors,
-        _door(rng, "d_corridor_east", "corridor", leg.id, "y", _m(x_dm), 0.0, _m(cw), max_w),
+        door(rng, "d_corridor_east", "corridor", leg.id, "y", m(x_dm), 0.0, m(cw), end_widths),
     ]
     spaces = [*spaces, leg]
     y = y0
-    for k, w in enumerate(_tile(rng, y1 - y0)):
-        d = _depth(rng, w)
+    for k, w in enumerate(tile(rng, y1 - y0, ranges.room_side_dm)):
+        d = _depth(rng, w, ranges)
         room = Space(
-            f"office_e{k + 1}", "room", Rect(_m(x_dm + lw), _m(y), _m(x_dm + lw + d), _m(y + w))
+            f"office_e{k + 1}", "room", Rect(m(x_dm + lw), m(y), m(x_dm + lw + d), m(y + w))
         )
         spaces.append(room)
         doors.append(
-            _door(rng, f"d_{room.id}", room.id, leg.id, "y", _m(x_dm + lw), _m(y), _m(y + w))
+            door(
+                rng,
+                f"d_{room.id}",
+                room.id,
+                leg.id,
+                "y",
+                m(x_dm + lw),
+                m(y),
+                m(y + w),
+                ranges.door_width_dm,
+            )
         )
         y += w
     return spaces, doors
 
 
-def _door_zones(plan: FloorPlan, room: Space) -> list[Rect]:
+def door_zones(plan: FloorPlan, room: Space) -> list[Rect]:
     """Generous keep-out rectangles in front of every door of ``room``."""
     zones = []
     reach = WALL_THICKNESS / 2 + DOORWAY_KEEPOUT + _DOOR_EXTRA_KEEPOUT
@@ -239,15 +320,18 @@ def _furniture_kinds(area: float) -> list[_Piece]:
     return kinds
 
 
-def _furnish(plan: FloorPlan, rng: np.random.Generator) -> list[Furniture]:
-    """Wall-hugging desks, shelves and cabinets (plus a meeting table in large rooms)."""
+def furnish(
+    plan: FloorPlan, rng: np.random.Generator, fixtures: tuple[Furniture, ...] = ()
+) -> list[Furniture]:
+    """Wall-hugging desks, shelves and cabinets (plus a meeting table in large rooms) in every
+    room and open space, kept clear of doorways and of ``fixtures`` already standing there."""
     out: list[Furniture] = []
     half_t = WALL_THICKNESS / 2
     for room in spawn_spaces(plan):
         r = room.rect
         interior = Rect(r.x0 + half_t, r.y0 + half_t, r.x1 - half_t, r.y1 - half_t)
-        zones = _door_zones(plan, room)
-        placed: list[Rect] = []
+        zones = door_zones(plan, room)
+        placed = [f.rect for f in fixtures if f.room == room.id]
         kinds = _furniture_kinds(r.width * r.height)
         order = rng.permutation(len(kinds))[: int(rng.integers(2, len(kinds) + 1))]
         pieces = [kinds[i] for i in order]
@@ -324,7 +408,7 @@ def _start_quotas(sizes: list[int], n: int) -> list[int]:
     return [min(q, sz) for q, sz in zip(quotas, sizes, strict=True)]
 
 
-def _start_positions(plan: FloorPlan) -> list[tuple[float, float]]:
+def start_positions(plan: FloorPlan) -> list[tuple[float, float]]:
     """Fifteen valid positions spread over the rooms (deterministic): each room gets a share
     in proportion to its free area; in a room, first the point nearest its centre, then the
     points farthest from every start chosen so far."""
