@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from uav_lerobot.cli_args import comma_list, parse_config
+from uav_lerobot.cli_args import parse_config
 from uav_lerobot.data.recorder import (
     DEFAULT_TASK,
     DatasetRecorder,
@@ -33,6 +33,7 @@ from uav_lerobot.envs.registration import TIME_LIMIT_S
 from uav_lerobot.experts.base import Pilot
 from uav_lerobot.experts.dagger import DAggerPilot
 from uav_lerobot.experts.shield import ShieldConfig
+from uav_lerobot.scenes.catalog import scene_list
 
 logger = logging.getLogger(__name__)
 
@@ -233,7 +234,7 @@ def entries_from_config(cfg: RecordConfig) -> tuple[RecipeEntry, ...]:
         return load_recipe(cfg.recipe).entries
     if cfg.episodes < 1:
         raise RecorderError(f"--episodes must be >= 1, got {cfg.episodes}")
-    scenes = comma_list(cfg.scene)
+    scenes = scene_list(cfg.scene)
     if not scenes:
         raise RecorderError("--scene is empty")
     return tuple(

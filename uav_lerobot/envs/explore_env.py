@@ -34,6 +34,7 @@ from uav_lerobot.envs.registration import TIME_LIMIT_S
 from uav_lerobot.envs.render import TopDownRenderer
 from uav_lerobot.envs.rewards import RewardWeights, is_idle, reward_terms
 from uav_lerobot.envs.scene_runtime import SceneRuntime, scene_runtime_factory
+from uav_lerobot.scenes.catalog import scene_list
 from uav_lerobot.sim.spec import DEFAULT_CAMERA, DEFAULT_CLOCK, DroneSpec
 
 SpawnSpec = str | int | tuple[float, float, float]
@@ -59,9 +60,10 @@ class ExploreEnv(gym.Env):
     """Gymnasium env for UAV indoor exploration (see the module docstring).
 
     Args:
-        scene: a catalog name (``train_1`` ... ``test_C``, ``tiny``), ``gen:<seed>``, a path to a
-            floor-plan YAML, or several of them (a list or a comma-separated string; each reset
-            picks one uniformly at random).
+        scene: a catalog name (``train_1`` ... ``test_C``, ``tiny``), ``gen:<seed>``,
+            ``gen:<family>:<seed>``, a path to a floor-plan YAML, or several of them (a list or a
+            comma-separated string, where ``gen:[<family>:]<first>-<last>`` names a range of
+            floors; each reset picks one uniformly at random).
         observations: ``"O1"``..``"O6"`` (default ``"O4"``), ``"all"``, or a list of keys.
         controller: ``"ideal"`` (kinematic, the thesis's) or ``"quadrotor"`` (dynamic).
         spawn: ``"train"`` (random room, random yaw), an evaluation start index, or ``(x, y, yaw)``.
@@ -93,8 +95,7 @@ class ExploreEnv(gym.Env):
         seed: int | None = None,
     ) -> None:
         super().__init__()
-        names = scene.split(",") if isinstance(scene, str) else list(scene)
-        self.scene_names = [n.strip() for n in names if n.strip()]
+        self.scene_names = scene_list(scene)
         if not self.scene_names:
             raise ValueError("scene must name at least one scene")
         if controller not in ("ideal", "quadrotor"):

@@ -13,7 +13,7 @@ from uav_lerobot.evaluation.metrics import DEFAULT_COVERAGE_TIMES, report_times
 from uav_lerobot.evaluation.policies import PolicySpec, resolve_policies
 from uav_lerobot.evaluation.runner import EpisodeJob, RunSettings
 from uav_lerobot.experts.shield import ShieldConfig
-from uav_lerobot.scenes.catalog import TEST_SCENES, load_scene
+from uav_lerobot.scenes.catalog import TEST_SCENES, load_scene, scene_list
 from uav_lerobot.scenes.spawns import evaluation_start_indices
 
 CONTROLLERS = ("ideal", "quadrotor")
@@ -197,7 +197,7 @@ def plan_evaluation(cfg: EvalConfig) -> EvalPlan:
     )
     scene_files: dict[str, str] = {}
     starts = {}
-    for given in dict.fromkeys(comma_list(cfg.scene)):
+    for given in dict.fromkeys(scene_list(cfg.scene)):
         plan = load_scene(given)
         scene = plan.name
         if scene in scene_files:

@@ -16,7 +16,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from uav_lerobot.cli_args import comma_list
 from uav_lerobot.envs.observations import OBSERVATION_SETS
 from uav_lerobot.envs.registration import TIME_LIMIT_S
 from uav_lerobot.experts.shield import ShieldConfig
@@ -228,11 +227,11 @@ class FinetuneConfig:
     def _check_eval_scenes(self) -> None:
         """Every periodic-evaluation scene exists and has ``--eval.starts`` fixed starts, so a
         bad name fails now rather than at the first evaluation."""
-        from uav_lerobot.scenes.catalog import scene_info
+        from uav_lerobot.scenes.catalog import scene_info, scene_list
 
         if self.eval.starts <= 0:
             raise ValueError(f"--eval.starts must be > 0, got {self.eval.starts}")
-        names = comma_list(self.eval.scene)
+        names = scene_list(self.eval.scene)
         if not names:
             raise ValueError("--eval.scene is empty (or set --eval.freq=0: no evaluation)")
         for name in names:

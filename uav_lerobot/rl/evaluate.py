@@ -7,11 +7,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uav_lerobot.cli_args import comma_list
 from uav_lerobot.envs.registration import TIME_LIMIT_S
 from uav_lerobot.envs.vector import Wrapper, make_env
 from uav_lerobot.rl.policy import PolicyBundle, act
-from uav_lerobot.scenes.catalog import scene_info
+from uav_lerobot.scenes.catalog import scene_info, scene_list
 from uav_lerobot.scenes.spawns import evaluation_start_indices
 
 
@@ -57,7 +56,7 @@ def evaluate(
     episodes stepped together (one batched forward pass per step); the result averages every
     episode. ``controller`` and ``wrappers`` (the footprint shield with its reward weight) are
     the training envs' own, so the evaluation flies the env the policy learns in."""
-    scenes = comma_list(scene)
+    scenes = scene_list(scene)
     if not scenes:
         raise ValueError(f"no evaluation scene in {scene!r}")
     picked = [

@@ -1,6 +1,6 @@
 """``uav-scenes``: list the scene catalog and render floor plans.
 
-    uav-scenes list [--split=test]
+    uav-scenes list [--split=test] [--scene=gen:hall:1-5,gen:warren:7]
     uav-scenes render --scene=test_A --out=map.png [--px-per-m=40] [--starts=false]
 
 Each subcommand's flags come from a draccus dataclass (``uav-scenes <command> --help``);
@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from uav_lerobot.cli_args import parse_config
-from uav_lerobot.scenes.catalog import list_scenes, load_scene
+from uav_lerobot.scenes.catalog import list_scenes, load_scene, scene_info, scene_list
 from uav_lerobot.scenes.render import floor_plan_image, write_png
 
 PROG = "uav-scenes"
@@ -27,15 +27,19 @@ PROG = "uav-scenes"
 class ListConfig:
     """Print a table of the catalog scenes (name, split, spaces, doors, area, starts)."""
 
-    # Only list scenes of this split (train, test or dev); all when empty.
+    # Only list scenes of this split (train, test, dev or generated); all when empty.
     split: str = ""
+    # List these scenes instead of the catalog: a comma list of any scene names, where
+    # gen:[<family>:]<first>-<last> names a range of procedural floors.
+    scene: str = ""
 
 
 @dataclass
 class RenderConfig:
     """Render a scene's floor plan top-down to a PNG image."""
 
-    # Scene: a catalog name (train_1..3, test_A..C, tiny), gen:<seed> or a path to a .yaml file.
+    # Scene: a catalog name (train_1..3, test_A..C, tiny), gen:<seed>, gen:<family>:<seed>
+    # (families narrow, hall, warren, corridor) or a path to a .yaml file.
     scene: str = "test_A"
     # Output PNG path.
     out: Path = Path("map.png")
@@ -47,18 +51,22 @@ class RenderConfig:
 
 def run_list(cfg: ListConfig) -> int:
     """Print the catalog table; return the exit code."""
-    rows = [s for s in list_scenes() if not cfg.split or s.split == cfg.split]
+    names = scene_list(cfg.scene)
+    infos = [scene_info(n) for n in names] if names else list_scenes()
+    rows = [s for s in infos if not cfg.split or s.split == cfg.split]
     if not rows:
         print(f"{PROG} list: no scenes of split '{cfg.split}'", file=sys.stderr)
         return 2
+    width = max(9, *(len(s.name) for s in rows))
+    split_width = max(6, *(len(s.split) for s in rows))
     print(
-        f"{'name':<9} {'split':<6} {'spaces':>6} {'doors':>5} {'area m2':>8} {'starts':>6}  "
-        "description"
+        f"{'name':<{width}} {'split':<{split_width}} {'spaces':>6} {'doors':>5} {'area m2':>8} "
+        f"{'starts':>6}  description"
     )
     for s in rows:
         print(
-            f"{s.name:<9} {s.split:<6} {s.n_spaces:>6} {s.n_doors:>5} {s.floor_area_m2:>8.1f} "
-            f"{s.n_evaluation_starts:>6}  {s.description}"
+            f"{s.name:<{width}} {s.split:<{split_width}} {s.n_spaces:>6} {s.n_doors:>5} "
+            f"{s.floor_area_m2:>8.1f} {s.n_evaluation_starts:>6}  {s.description}"
         )
     return 0
 
@@ -82,7 +90,7 @@ COMMANDS: dict[str, tuple[type, Callable[[Any], int]]] = {
 def _usage() -> str:
     return (
         f"usage: {PROG} {{{','.join(COMMANDS)}}} [flags]\n\n"
-        "  list    print the scene catalog (training, test and dev scenes)\n"
+        "  list    print the scene catalog (training, test and dev scenes) or --scene's\n"
         "  render  draw a floor plan to a PNG (--scene, --out, --px-per-m, --starts)\n\n"
         f"Run '{PROG} <command> --help' for a command's flags."
     )

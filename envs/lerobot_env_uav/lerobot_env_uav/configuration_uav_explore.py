@@ -18,6 +18,7 @@ from lerobot_env_uav.wrappers import ScheduleEntry, evaluation_schedule, make_su
 from uav_lerobot.envs import ENV_ID
 from uav_lerobot.envs.observations import resolve_observation_keys
 from uav_lerobot.envs.registration import TIME_LIMIT_S
+from uav_lerobot.scenes.catalog import scene_list
 from uav_lerobot.sim.spec import DEFAULT_CLOCK
 
 #: The env's policy rate (Hz): sensors and actions at 4 Hz.
@@ -88,7 +89,7 @@ class UavExploreEnvConfig(EnvConfig):
     @property
     def scenes(self) -> tuple[str, ...]:
         """The scene names of ``scene``."""
-        return tuple(s.strip() for s in self.scene.split(",") if s.strip())
+        return tuple(scene_list(self.scene))
 
     @property
     def episode_length(self) -> int:
