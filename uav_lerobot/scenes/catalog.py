@@ -60,14 +60,14 @@ def load_scene(name: str) -> FloorPlan:
         with resources.as_file(resources.files(_DATA_PACKAGE) / "data" / f"{name}.yaml") as path:
             return load_floor_plan(path)
     if name.startswith(GENERATED_PREFIX):
-        family, _, seed = name[len(GENERATED_PREFIX) :].rpartition(":")
-        if family and family not in FAMILIES:
+        family, sep, seed = name[len(GENERATED_PREFIX) :].rpartition(":")
+        if sep and family not in FAMILIES:
             raise ValueError(
                 f"scene '{name}': unknown floor family '{family}' (families: {', '.join(FAMILIES)})"
             )
         if not seed.isdigit():
             raise ValueError(f"scene '{name}': the seed must be a non-negative integer")
-        if family:
+        if sep:
             return generate_family_floor_plan(family, int(seed))
         return generate_floor_plan(int(seed))
     if name.endswith((".yaml", ".yml")):
