@@ -233,6 +233,10 @@ def test_bad_invocations_are_refused_with_a_reason(tmp_path: Path, capsys) -> No
     assert "--shield.held_turn must be in [0, 1)" in capsys.readouterr().err
     assert cli.main(["--from-scratch=true", "--env.shield_weight=-1"]) == 2
     assert "--env.shield_weight must be >= 0" in capsys.readouterr().err
+    assert cli.main(["--from-scratch=true", "--env.scene=train_1,gen:hall:9-3"]) == 2
+    assert "scene range 'gen:hall:9-3'" in capsys.readouterr().err
+    assert cli.main(["--from-scratch=true", "--env.scene= , "]) == 2
+    assert "--env.scene is empty" in capsys.readouterr().err
     assert cli.main(["--from-scratch=true", "--eval.scene=gen:101,nowhere"]) == 2
     assert "unknown scene 'nowhere'" in capsys.readouterr().err
     assert cli.main(["--from-scratch=true", "--eval.scene=tiny", "--eval.starts=9"]) == 2

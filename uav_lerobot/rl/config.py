@@ -224,6 +224,14 @@ class FinetuneConfig:
                 raise ValueError(f"--policy.{e}") from None
         resolve_device(self.policy.device)
 
+    def _check_env_scenes(self) -> None:
+        """``--env.scene`` names some scenes and its ranges are well formed (the floors are
+        loaded when the envs first reset on them)."""
+        from uav_lerobot.scenes.catalog import scene_list
+
+        if not scene_list(self.env.scene):
+            raise ValueError("--env.scene is empty")
+
     def _check_eval_scenes(self) -> None:
         """Every periodic-evaluation scene exists and has ``--eval.starts`` fixed starts, so a
         bad name fails now rather than at the first evaluation."""
@@ -293,6 +301,7 @@ class FinetuneConfig:
             )
         if not self.env.shield_weight >= 0:
             raise ValueError(f"--env.shield_weight must be >= 0, got {self.env.shield_weight}")
+        self._check_env_scenes()
         if self.eval.freq:
             self._check_eval_scenes()
         if not 0.0 < self.offline.ratio < 1.0:
