@@ -60,13 +60,16 @@ WARREN_ROOM_SIDE_DM: DmRange = (25, 40)
 WARREN_EXTRA_DOOR_PROBABILITY = 0.25
 _WARREN_TRIES = 100
 
-#: A family's layout: spaces, doors and fixed furniture (pillars) drawn from a generator.
-Layout = Callable[[np.random.Generator], tuple[list[Space], list[Door], tuple[Furniture, ...]]]
+#: What a layout draws: spaces, doors and fixed furniture (pillars).
+Parts = tuple[list[Space], list[Door], tuple[Furniture, ...]]
+#: A family's layout, drawn from a random generator.
+Layout = Callable[[np.random.Generator], Parts]
 
 
 @dataclass(frozen=True)
 class Family:
-    """A floor family: its layout and the phrase that opens its plans' descriptions."""
+    """A floor family: its layout, the phrase that opens its plans' descriptions and the range
+    its door widths are drawn from (dm)."""
 
     layout: Layout
     title: str
@@ -74,16 +77,14 @@ class Family:
 
 
 def _office_family(ranges: OfficeRanges) -> Layout:
-    def layout(rng: np.random.Generator) -> tuple[list[Space], list[Door], tuple[Furniture, ...]]:
+    def layout(rng: np.random.Generator) -> Parts:
         spaces, doors = office_layout(rng, ranges)
         return spaces, doors, ()
 
     return layout
 
 
-def _hall_layout(
-    rng: np.random.Generator,
-) -> tuple[list[Space], list[Door], tuple[Furniture, ...]]:
+def _hall_layout(rng: np.random.Generator) -> Parts:
     """An open hall with rooms along its north side (and sometimes its east side), pillars."""
     m = metres
     width = int(rng.integers(HALL_SIDE_DM[0], HALL_SIDE_DM[1] + 1))
@@ -146,9 +147,7 @@ def _pillars(
     return tuple(out)
 
 
-def _warren_layout(
-    rng: np.random.Generator,
-) -> tuple[list[Space], list[Door], tuple[Furniture, ...]]:
+def _warren_layout(rng: np.random.Generator) -> Parts:
     """Columns of small rooms, each column tiled into rows of its own, joined by a random
     spanning tree of doors between neighbours plus a few extra doors (tried again on the rare
     draw where two columns share no wall long enough for a door)."""
@@ -159,9 +158,7 @@ def _warren_layout(
     raise RuntimeError(f"no connected warren in {_WARREN_TRIES} tries")
 
 
-def _warren_attempt(
-    rng: np.random.Generator,
-) -> tuple[list[Space], list[Door], tuple[Furniture, ...]] | None:
+def _warren_attempt(rng: np.random.Generator) -> Parts | None:
     width = int(rng.integers(WARREN_SIDE_DM[0], WARREN_SIDE_DM[1] + 1))
     height = int(rng.integers(WARREN_SIDE_DM[0], WARREN_SIDE_DM[1] + 1))
     cells: list[tuple[int, int, int, int]] = []  # x0, y0, x1, y1 in dm

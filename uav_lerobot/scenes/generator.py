@@ -61,7 +61,7 @@ class OfficeRanges:
     corridor_width_dm: DmRange = (20, 30)
     #: Length of the spine (the corridor along x).
     spine_length_dm: DmRange = (60, 150)
-    #: Length of the leg beyond the spine's width, and the leg's longest total length.
+    #: A leg's shortest length beyond the spine's width, and its longest total length.
     leg_length_dm: DmRange = (30, 150)
     #: Clear width of every door.
     door_width_dm: DmRange = (10, 20)
@@ -129,8 +129,8 @@ def assemble_plan(
         plan,
         evaluation_starts=starts,
         description=(
-            f"{title}: {len(plan.rooms) - n_rooms} corridor "
-            f"segment(s), {n_rooms} rooms, {area:.0f} m2."
+            f"{title}: {len(plan.rooms) - n_rooms} corridor segment(s), {n_rooms} rooms, "
+            f"{area:.0f} m2."
         ),
     )
     validate_floor_plan(plan)
