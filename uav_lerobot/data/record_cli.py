@@ -234,7 +234,10 @@ def entries_from_config(cfg: RecordConfig) -> tuple[RecipeEntry, ...]:
         return load_recipe(cfg.recipe).entries
     if cfg.episodes < 1:
         raise RecorderError(f"--episodes must be >= 1, got {cfg.episodes}")
-    scenes = scene_list(cfg.scene)
+    try:
+        scenes = scene_list(cfg.scene)
+    except ValueError as err:  # a bad range
+        raise RecorderError(str(err)) from err
     if not scenes:
         raise RecorderError("--scene is empty")
     return tuple(
