@@ -16,7 +16,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from uav_lerobot.cli_args import comma_list
 from uav_lerobot.envs.observations import OBSERVATION_SETS
 from uav_lerobot.envs.registration import TIME_LIMIT_S
 from uav_lerobot.experts.shield import ShieldConfig
@@ -225,14 +224,22 @@ class FinetuneConfig:
                 raise ValueError(f"--policy.{e}") from None
         resolve_device(self.policy.device)
 
+    def _check_env_scenes(self) -> None:
+        """``--env.scene`` names some scenes and its ranges are well formed (the floors are
+        loaded when the envs first reset on them)."""
+        from uav_lerobot.scenes.catalog import scene_list
+
+        if not scene_list(self.env.scene):
+            raise ValueError("--env.scene is empty")
+
     def _check_eval_scenes(self) -> None:
         """Every periodic-evaluation scene exists and has ``--eval.starts`` fixed starts, so a
         bad name fails now rather than at the first evaluation."""
-        from uav_lerobot.scenes.catalog import scene_info
+        from uav_lerobot.scenes.catalog import scene_info, scene_list
 
         if self.eval.starts <= 0:
             raise ValueError(f"--eval.starts must be > 0, got {self.eval.starts}")
-        names = comma_list(self.eval.scene)
+        names = scene_list(self.eval.scene)
         if not names:
             raise ValueError("--eval.scene is empty (or set --eval.freq=0: no evaluation)")
         for name in names:
@@ -294,6 +301,7 @@ class FinetuneConfig:
             )
         if not self.env.shield_weight >= 0:
             raise ValueError(f"--env.shield_weight must be >= 0, got {self.env.shield_weight}")
+        self._check_env_scenes()
         if self.eval.freq:
             self._check_eval_scenes()
         if not 0.0 < self.offline.ratio < 1.0:
