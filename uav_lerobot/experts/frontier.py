@@ -317,8 +317,13 @@ class FrontierExpert(ScriptedPilot):
             plan.facing = True
         if plan.facing:
             return self._face(s, plan)
+        return self._follow(s, plan)
+
+    def _follow(self, s: Sensors, plan: Plan) -> tuple[float, float]:
+        """The action that flies along ``plan``'s path: pure pursuit (turns in place when the
+        heading error is large)."""
         clearance = self._clearance_at(s)
-        return pursue(plan.tracker, s.pose, clearance, cfg.follower, s.drone.max_yaw_rate)
+        return pursue(plan.tracker, s.pose, clearance, self.config.follower, s.drone.max_yaw_rate)
 
     def _face(self, s: Sensors, plan: Plan) -> tuple[float, float]:
         """Turn towards the target; give it up if it is still a frontier after looking at it."""
@@ -330,6 +335,10 @@ class FrontierExpert(ScriptedPilot):
                 self._give_up(plan, s.spec)
                 self.plan = None
                 self._ep.since_replan = self.config.replan_steps  # replan next step
+        return self._turn_to(s, error)
+
+    def _turn_to(self, s: Sensors, error: float) -> tuple[float, float]:
+        """The action that faces a target ``error`` rad off the heading: a turn in place."""
         return 0.0, turn_command(error, self.config.follower.yaw_gain, s.drone.max_yaw_rate)
 
     def _lane_cap(self, s: Sensors) -> float:
