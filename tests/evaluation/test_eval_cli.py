@@ -46,7 +46,7 @@ def test_unknown_scene_is_reported(capsys, tmp_path):
 
 def test_unknown_policy_is_reported(capsys, tmp_path):
     err = _error(capsys, "--policy=ppo", "--scenes=tiny", f"--output-dir={tmp_path}")
-    assert "unknown policy 'ppo'" in err and "frontier, window_frontier, random" in err
+    assert "unknown policy 'ppo'" in err and "frontier, window_frontier, smooth, random" in err
 
 
 @pytest.mark.parametrize("starts", ["0", "9", "-3"])
@@ -167,6 +167,6 @@ def test_help_explains_the_flags():
         "--shield.held_turn",
         "--shield.turn_room",
         "--resume",
-        "window_frontier (memoryless), random",
+        "window_frontier (memoryless), smooth",
     ):
         assert flag in out

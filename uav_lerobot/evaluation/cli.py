@@ -27,7 +27,9 @@ from uav_lerobot.evaluation.report import RESULTS_MD
 _JOINED = ("policy.name", "policy.path", "policy.onnx", "label")
 #: What ``--help`` says of the section flags.
 SECTIONS = {
-    "policy": "built-in baselines, short for --policy.name (frontier, window_frontier, random)",
+    "policy": (
+        "built-in baselines, short for --policy.name (frontier, window_frontier, smooth, random)"
+    ),
 }
 #: Exit status after Ctrl-C (partial results are still written).
 EXIT_INTERRUPTED = 130

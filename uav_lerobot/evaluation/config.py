@@ -23,7 +23,8 @@ CONTROLLERS = ("ideal", "quadrotor")
 class PolicyArgs:
     """Which policies to evaluate (several are compared side by side)."""
 
-    # Built-in baselines, comma-separated: frontier, window_frontier (memoryless), random.
+    # Built-in baselines, comma-separated: frontier, window_frontier (memoryless), smooth
+    # (smooth-turn frontier expert), random.
     # `--policy=frontier,random` works too.
     # Default: frontier when no --policy.path is given.
     name: str | None = None

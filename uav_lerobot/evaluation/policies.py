@@ -29,7 +29,7 @@ if TYPE_CHECKING:
     from uav_lerobot.experts.base import Pilot
 
 #: Built-in baselines accepted by ``--policy``.
-BUILTIN_POLICIES: tuple[str, ...] = ("frontier", "window_frontier", "random")
+BUILTIN_POLICIES: tuple[str, ...] = ("frontier", "window_frontier", "smooth", "random")
 #: Observation set of the baselines unless ``--observations`` says otherwise.
 DEFAULT_OBSERVATIONS = "O4"
 
@@ -41,7 +41,7 @@ class PolicySpec:
     """One evaluated policy: its label in the outputs, kind and env observation keys."""
 
     name: str
-    kind: str  # "frontier", "window_frontier", "random", "checkpoint" or "onnx"
+    kind: str  # "frontier", "window_frontier", "smooth", "random", "checkpoint" or "onnx"
     observations: tuple[str, ...]
     mode: str | None = None  # frontier expert mode
     path: str | None = None  # checkpoint directory or ONNX file
@@ -206,6 +206,10 @@ def make_pilot_factory(spec: PolicySpec, device: str = "cpu") -> PilotFactory:
         from uav_lerobot.experts.window import WindowFrontierPilot
 
         return lambda seed: WindowFrontierPilot()
+    if spec.kind == "smooth":
+        from uav_lerobot.experts.smooth import SmoothExpert
+
+        return lambda seed: SmoothExpert(seed=seed)
     if spec.kind == "checkpoint":
         import torch
 
