@@ -109,6 +109,17 @@ def test_thesis_recipe() -> None:
     assert len(set(seeds_used)) == 30
 
 
+def test_smooth_recipe_records_training_floors_only() -> None:
+    recipe = load_recipe(REPO_ROOT / "datasets/smooth_expert.yaml")
+    assert recipe.total_episodes == 50 and recipe.description
+    assert all(e.expert == "smooth" and e.seed is not None for e in recipe.entries)
+    generated = [e.scene for e in recipe.entries if e.scene.startswith("gen:")]
+    assert len(generated) == 10 and all(int(s[4:]) >= 1000 for s in generated)
+    assert {e.scene for e in recipe.entries} - set(generated) == {"train_1", "train_2", "train_3"}
+    seeds_used = [e.seed + i for e in recipe.entries for i in range(e.episodes)]
+    assert len(set(seeds_used)) == 50
+
+
 @pytest.mark.parametrize(
     ("body", "message"),
     [
@@ -133,6 +144,7 @@ def test_make_pilot() -> None:
         make_pilot("autopilot")
     assert make_pilot("frontier").kind == "frontier"
     assert make_pilot("frontier", mode="challenging").kind == "frontier_challenging"
+    assert make_pilot("smooth", seed=1).kind == "smooth"
 
 
 def test_records_resumes_and_refuses(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -301,6 +313,15 @@ def test_window_frontier_episode(tmp_path: Path) -> None:
     (prov,) = episode_provenance(root)
     assert (prov["expert"], prov["pilot"]) == ("window_frontier", "window_frontier")
     assert prov["success"] and prov["end"] == "terminated" and not prov["collided"], prov
+    assert load(root).num_episodes == 1
+
+
+def test_smooth_episode(tmp_path: Path) -> None:
+    root = tmp_path / "ds"
+    assert main(seeded_on_tiny("smooth", root)) == 0
+    (prov,) = episode_provenance(root)
+    assert (prov["expert"], prov["pilot"]) == ("smooth", "smooth")
+    assert prov["success"] and not prov["collided"], prov
     assert load(root).num_episodes == 1
 
 

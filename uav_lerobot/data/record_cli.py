@@ -36,7 +36,7 @@ from uav_lerobot.experts.shield import ShieldConfig
 
 logger = logging.getLogger(__name__)
 
-SCRIPTED_EXPERTS = ("frontier", "window_frontier", "reactive")
+SCRIPTED_EXPERTS = ("frontier", "window_frontier", "smooth", "reactive")
 TELEOP_EXPERTS = ("gamepad", "keyboard")
 #: ``--expert`` values; ``frontier_challenging`` is ``frontier`` with ``--mode=challenging``.
 EXPERTS = (*SCRIPTED_EXPERTS, "frontier_challenging", *TELEOP_EXPERTS)
@@ -65,8 +65,9 @@ class RecordConfig:
     --repo-id=local/uav_dagger
     """
 
-    # Pilot: frontier | frontier_challenging | window_frontier | reactive (scripted) | gamepad |
-    # keyboard (human). window_frontier keeps no memory: its labels follow from the O4 inputs.
+    # Pilot: frontier | frontier_challenging | window_frontier | smooth | reactive (scripted) |
+    # gamepad | keyboard (human). window_frontier keeps no memory: its labels follow from the O4
+    # inputs. smooth turns while it moves (labels smooth in the heading error, for BC).
     expert: str = "frontier"
     # Frontier expert mode: standard | challenging (frontier_challenging sets it).
     mode: str = "standard"
@@ -205,7 +206,8 @@ def load_recipe(path: str | Path) -> Recipe:
 
 def make_pilot(expert: str, mode: str = "standard", seed: int | None = None) -> Pilot:
     """A pilot for ``expert`` (``frontier``, ``frontier_challenging``, ``window_frontier``,
-    ``reactive``, ``gamepad``, ``keyboard``); experts are imported only when asked for."""
+    ``smooth``, ``reactive``, ``gamepad``, ``keyboard``); experts are imported only when asked
+    for."""
     expert, mode = _canonical_expert(expert, mode)
     try:
         if expert == "frontier":
@@ -216,6 +218,10 @@ def make_pilot(expert: str, mode: str = "standard", seed: int | None = None) -> 
             from uav_lerobot.experts.window import WindowFrontierPilot
 
             return WindowFrontierPilot()
+        if expert == "smooth":
+            from uav_lerobot.experts.smooth import SmoothExpert
+
+            return SmoothExpert(seed=seed)
         if expert == "reactive":
             from uav_lerobot.experts.reactive import ReactiveWanderer
 
