@@ -9,10 +9,13 @@ commands) and flies every step with one law (:func:`smooth_command`):
 
 * yaw rate ``clip(yaw_gain * e, -1, 1)`` for the heading error ``e`` to the path's look-ahead
   point (to the target itself at the viewpoint); when the target lies almost behind
-  (``|e| >= commit_angle``) it keeps turning the side it chose until the error is small again, so
-  a target near 180 deg never makes it alternate;
-* forward speed ``max_forward * ramp(ahead) * max(0, cos e) ** 2``: the ramp goes from 0 at
-  ``stop_margin`` to 1 at ``stop_margin + ramp_length`` of free depth line in the drone's lane.
+  (``|e| >= commit_angle``) it keeps turning the side it chose, taking the error the long way
+  round, until the target is within ``commit_angle`` on that side, so a target near 180 deg never
+  makes it alternate (:func:`committed_error`);
+* forward speed ``max_forward * ramp * side * max(0, cos e) ** 2``: ``ramp`` goes from 0 at
+  ``stop_margin`` to 1 at ``stop_margin + ramp_length`` of free depth line in the drone's lane,
+  ``side`` from ``side_floor`` to 1 as the footprint's gap to the map's obstacles (OCCUPIED cells,
+  and unseen ones where the body has not been) grows to ``side_ramp``.
 
 No safety shield: no vetoes, no escapes, no initial spin. Only when no frontier is reachable does
 it spin in place (as the frontier expert does) before falling back to smaller inflations.
@@ -118,7 +121,8 @@ class SmoothExpert(FrontierExpert):
         return self._turn_to(s, heading_error(x, y, yaw, tx, ty))
 
     def _turn_to(self, s: Sensors, error: float) -> tuple[float, float]:
-        """:func:`smooth_command` for ``error``, committed to a side, under the lane ramp."""
+        """:func:`smooth_command` for ``error``, committed to a side, with the clearance factor
+        ``ramp * side`` of the module docstring."""
         cfg = self.smooth
         error, self._side = committed_error(error, self._side, cfg.commit_angle)
         hx, hy, _ = s.drone.half_size
