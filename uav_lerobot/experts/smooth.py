@@ -31,7 +31,7 @@ import numpy as np
 
 from uav_lerobot.experts.following import depth_line_speed_cap, heading_error
 from uav_lerobot.experts.frontier import FrontierConfig, FrontierExpert, Sensors, sensors
-from uav_lerobot.experts.targets import Plan
+from uav_lerobot.experts.targets import Plan, TargetConfig
 
 if TYPE_CHECKING:
     from uav_lerobot.envs.explore_env import ExploreEnv
@@ -49,8 +49,14 @@ class SmoothConfig:
     lane_margin: float = 0.05  # the lane ahead is the body's width plus this on each side
     side_ramp: float = 0.3  # m of footprint gap to the map's obstacles over which speed rises ...
     side_floor: float = 0.2  # ... from this share of it (never 0: it creeps along walls)
-    #: Target choice, paths and replanning (the frontier expert's, without its initial spin).
-    frontier: FrontierConfig = field(default_factory=lambda: FrontierConfig(initial_spin=False))
+    #: Target choice, paths and replanning: the frontier expert's, without its initial spin and
+    #: without the seeded gain jitter (a target is then a function of the map and the memory,
+    #: not of the seed: BC fits such labels better on unseen flights).
+    frontier: FrontierConfig = field(
+        default_factory=lambda: FrontierConfig(
+            initial_spin=False, targets=TargetConfig(gain_jitter=0.0)
+        )
+    )
 
     def __post_init__(self) -> None:
         if self.yaw_gain <= 0 or self.max_forward <= 0 or self.ramp_length <= 0:
@@ -86,8 +92,8 @@ def smooth_command(error: float, clearance: float, config: SmoothConfig) -> tupl
 class SmoothExpert(FrontierExpert):
     """Frontier exploration that turns while it moves (module docstring); ``kind`` ``smooth``.
 
-    Deterministic for a given ``seed`` and env seed, like the frontier expert (whose gain jitter
-    and spin direction it draws from ``seed``).
+    Deterministic for a given ``seed`` and env seed, like the frontier expert (the direction of
+    its spins, when nothing is reachable, is drawn from ``seed``).
     """
 
     def __init__(self, seed: int | None = None, config: SmoothConfig | None = None) -> None:
