@@ -9,7 +9,8 @@ encoder) to the others with an L1 loss on its deterministic action (Adam, batch 
 thread), and prints, on the held-out flights' frames, the forward and yaw L1 of the network
 against a constant predictor (the training labels' mean, and their median, the best constant
 under L1), with the share of full turns (``|yaw| >= 0.99``) and of stops (forward < 0.05) among
-the labels. docs/smooth_expert.md holds the results.
+the labels. With ``--fly=gen:301,...`` the fitted actor then flies each scene from start 0
+without a shield. docs/smooth_expert.md holds the results.
 """
 
 from __future__ import annotations
@@ -39,6 +40,11 @@ def parse_args() -> argparse.Namespace:
     p.add_argument("--lr", type=float, default=1e-3)
     p.add_argument("--eval-every", type=int, default=1000)
     p.add_argument("--time-limit-s", type=float, default=400.0)
+    p.add_argument(
+        "--fly",
+        default="",
+        help="comma-separated scenes the fitted actor then flies from start 0 (no shield)",
+    )
     p.add_argument(
         "--unseeded",
         action="store_true",
@@ -97,6 +103,26 @@ def held_out_l1(actor: UAVActor, data: dict[str, np.ndarray]) -> np.ndarray:
     return np.concatenate(errors).mean(axis=0)
 
 
+def fly_actor(actor: UAVActor, scene: str, time_limit_s: float) -> str:
+    """One episode of the fitted actor's deterministic action from start 0, as a summary."""
+    env = ExploreEnv(scene=scene, observations="O4", spawn=0, time_limit_s=time_limit_s)
+    obs, _ = env.reset(seed=0)
+    forward = []
+    with torch.no_grad():
+        while True:
+            batch = {f"observation.{k}": np.asarray(obs[k])[None] for k in KEYS}
+            action = actor.deterministic(encode_observation(batch, "O4", 4.0))[0].numpy()
+            forward.append(float(action[0]))
+            obs, _, terminated, truncated, info = env.step(action)
+            if terminated or truncated:
+                break
+    env.close()
+    return (
+        f"{scene} start 0: {info['time_s']:.0f} s, coverage {100 * info['coverage']:.1f} %, "
+        f"collided {info['collided']}, mean forward {np.mean(forward):.3f}"
+    )
+
+
 def main() -> None:
     """Fly, split by flight, fit, report."""
     args = parse_args()
@@ -144,6 +170,9 @@ def main() -> None:
                 f"{time.process_time() - t0:.0f} CPU-s",
                 flush=True,
             )
+
+    for scene in filter(None, args.fly.split(",")):
+        print("fitted actor:", fly_actor(actor, scene, args.time_limit_s), flush=True)
 
 
 if __name__ == "__main__":
