@@ -30,7 +30,7 @@ if TYPE_CHECKING:
     from uav_lerobot.experts.base import Pilot
 
 #: Built-in baselines accepted by ``--policy``.
-BUILTIN_POLICIES: tuple[str, ...] = ("frontier", "window_frontier", "random")
+BUILTIN_POLICIES: tuple[str, ...] = ("frontier", "window_frontier", "smooth", "random")
 #: A ``--label`` ``<name>@<tag>`` (e.g. ``bc_sac@seed1``) names one training seed of ``<name>``:
 #: the tables add a ``<name>`` row pooled over the episodes of all its seeds (suffixes such as
 #: ``+sampled`` or a shield's stay on the pooled name).
@@ -57,7 +57,7 @@ class PolicySpec:
     """One evaluated policy: its label in the outputs, kind and env observation keys."""
 
     name: str
-    kind: str  # "frontier", "window_frontier", "random", "checkpoint" or "onnx"
+    kind: str  # "frontier", "window_frontier", "smooth", "random", "checkpoint" or "onnx"
     observations: tuple[str, ...]
     mode: str | None = None  # frontier expert mode
     path: str | None = None  # checkpoint directory or ONNX file
@@ -230,6 +230,10 @@ def make_pilot_factory(spec: PolicySpec, device: str = "cpu") -> PilotFactory:
         from uav_lerobot.experts.window import WindowFrontierPilot
 
         return lambda seed: WindowFrontierPilot()
+    if spec.kind == "smooth":
+        from uav_lerobot.experts.smooth import SmoothExpert
+
+        return lambda seed: SmoothExpert(seed=seed)
     if spec.kind == "checkpoint":
         import torch
 
