@@ -21,7 +21,8 @@ from uav_lerobot.data.recorder import RecorderError
 from uav_lerobot.evaluation.checkpoint import CheckpointError
 from uav_lerobot.evaluation.config import EvalConfig, plan_evaluation
 from uav_lerobot.evaluation.journal import JournalError
-from uav_lerobot.evaluation.pipeline import evaluate, write_outputs
+from uav_lerobot.evaluation.pipeline import evaluate, open_executor, write_outputs
+from uav_lerobot.evaluation.ray_backend import RayBackendError
 from uav_lerobot.evaluation.report import RESULTS_MD
 
 _JOINED = ("policy.name", "policy.path", "policy.onnx", "label")
@@ -77,14 +78,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"uav-eval: error: {e}", file=sys.stderr)
         return 2
     names = ", ".join(p.name for p in plan.policies)
-    print(
-        f"uav-eval: {len(plan.jobs)} episodes ({names} on {', '.join(plan.scenes)}) on "
-        f"{cfg.workers} worker(s) -> {plan.output_dir}",
-        file=sys.stderr,
-    )
+    where = f"{cfg.workers} worker(s)"
+    if cfg.backend == "ray":
+        where = f"Ray ({cfg.ray.address or f'this machine, {cfg.workers} CPUs'})"
     try:
-        result = evaluate(plan)
-    except (RecorderError, CheckpointError, JournalError) as e:
+        with open_executor(cfg) as executor:
+            print(
+                f"uav-eval: {len(plan.jobs)} episodes ({names} on {', '.join(plan.scenes)}) on "
+                f"{where} -> {plan.output_dir}",
+                file=sys.stderr,
+            )
+            result = evaluate(plan, executor)
+    except (RecorderError, CheckpointError, JournalError, RayBackendError) as e:
         print(f"uav-eval: error: {e}", file=sys.stderr)
         return 2
     write_outputs(result)

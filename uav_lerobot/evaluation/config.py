@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -17,6 +18,8 @@ from uav_lerobot.scenes.catalog import TEST_SCENES, load_scene
 from uav_lerobot.scenes.spawns import evaluation_start_indices
 
 CONTROLLERS = ("ideal", "quadrotor")
+#: Where the episodes run: ``local`` (this machine's processes) or ``ray`` (a Ray cluster).
+BACKENDS = ("local", "ray")
 
 
 @dataclass
@@ -33,6 +36,18 @@ class PolicyArgs:
     # ONNX file(s) written by uav-export, flown with onnxruntime (labelled <file stem>.onnx);
     # repeat the flag or comma-separate for several.
     onnx: str | None = None
+
+
+@dataclass
+class RayArgs:
+    """Where ``--backend=ray`` runs the episodes (docs/scale_out.md)."""
+
+    # The Ray cluster to join: auto (the one this machine is part of, started by `ray start` or
+    # `ray up`) or HOST:PORT of its head node (the GCS port, 6379 by default). Unset: start a
+    # Ray on this machine alone, with --workers CPUs.
+    address: str | None = None
+    # Seconds to wait for the cluster to answer before giving up.
+    connect_timeout_s: float = 15.0
 
 
 @dataclass
@@ -72,8 +87,14 @@ class EvalConfig:
     continue_past_goal: bool = False
     # Comma-separated times (s) at which the mean coverage is reported (those <= the limit).
     coverage_times: str = ",".join(f"{t:g}" for t in DEFAULT_COVERAGE_TIMES)
-    # Worker processes (1: run in this process).
+    # Worker processes (1: run in this process); with --backend=ray and no --ray.address, the
+    # CPUs of the Ray started on this machine.
     workers: int = 2
+    # Where the episodes run: local (--workers processes on this machine) or ray (one Ray task
+    # per episode on the cluster of --ray.address; needs `pip install 'uav-lerobot[ray]'`). The
+    # outputs are the same either way.
+    backend: str = "local"
+    ray: RayArgs = field(default_factory=RayArgs)
     # Base seed; each episode's seed derives from it, the scene and the start index.
     seed: int = 0
     # Torch device of checkpoint policies.
@@ -163,12 +184,28 @@ def _record_root(cfg: EvalConfig) -> Path:
     return root
 
 
+def _check_backend(cfg: EvalConfig) -> None:
+    if cfg.backend not in BACKENDS:
+        raise ValueError(f"--backend must be one of {', '.join(BACKENDS)}, got {cfg.backend!r}")
+    if cfg.backend != "ray":
+        if cfg.ray.address is not None:
+            raise ValueError("--ray.address needs --backend=ray")
+        return
+    if not cfg.ray.connect_timeout_s > 0:
+        raise ValueError(f"--ray.connect_timeout_s must be > 0, got {cfg.ray.connect_timeout_s}")
+    if importlib.util.find_spec("ray") is None:  # not imported here: see ray_backend.connect
+        raise ValueError(
+            "--backend=ray needs Ray, which is not installed: pip install 'uav-lerobot[ray]'"
+        )
+
+
 def plan_evaluation(cfg: EvalConfig) -> EvalPlan:
     """Check ``cfg`` and resolve it; ``ValueError``/``FileNotFoundError`` say what is wrong."""
     if cfg.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {cfg.workers}")
     if not cfg.time_limit_s > 0:
         raise ValueError(f"--time_limit_s must be > 0, got {cfg.time_limit_s}")
+    _check_backend(cfg)
     if cfg.controller not in CONTROLLERS:
         raise ValueError(
             f"--controller must be one of {', '.join(CONTROLLERS)}, got {cfg.controller!r}"

@@ -10,11 +10,11 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 from uav_lerobot.data.recorder import DatasetRecorder
-from uav_lerobot.evaluation.config import EvalPlan
+from uav_lerobot.evaluation.config import EvalConfig, EvalPlan
 from uav_lerobot.evaluation.journal import JOURNAL, EpisodeJournal, journal_key
 from uav_lerobot.evaluation.plots import coverage_bar_chart, visitation_figure
 from uav_lerobot.evaluation.report import ALL_SCENES, EvaluationResult, write_reports
-from uav_lerobot.evaluation.runner import EpisodeOutput, run_jobs
+from uav_lerobot.evaluation.runner import EpisodeOutput, Executor, local_executor, run_jobs
 from uav_lerobot.evaluation.visitation import VisitationMap
 from uav_lerobot.scenes.catalog import load_scene
 from uav_lerobot.scenes.render import write_png
@@ -79,14 +79,36 @@ def save_recording(recorder: DatasetRecorder, out: EpisodeOutput) -> int:
     )
 
 
-def evaluate(plan: EvalPlan) -> EvaluationResult:
-    """Run every episode of ``plan`` (on ``plan.config.workers`` processes) and aggregate.
+@contextlib.contextmanager
+def open_executor(cfg: EvalConfig) -> Iterator[Executor]:
+    """The executor of ``--backend``: ``local`` (``--workers`` processes) or ``ray`` (connected
+    on entry, :class:`~uav_lerobot.evaluation.ray_backend.RayBackendError` if it cannot be)."""
+    if cfg.backend == "ray":
+        from uav_lerobot.evaluation.ray_backend import ray_executor
 
+        with ray_executor(cfg.ray, local_cpus=cfg.workers) as execute:
+            yield execute
+    else:
+        yield local_executor(cfg.workers)
+
+
+def evaluate(plan: EvalPlan, executor: Executor | None = None) -> EvaluationResult:
+    """Run every episode of ``plan`` on ``executor`` (default: the plan's ``--backend``, from
+    :func:`open_executor`) and aggregate.
+
+    The backend is reached first, so a cluster that does not answer leaves nothing written.
     Each finished episode goes into the output folder's journal as it comes; with
     ``--resume`` the episodes already there are taken from it and only the rest run. With
     recording, every rollout is committed to the dataset in job order as it comes.
     After Ctrl-C the result holds the episodes that finished and ``complete`` is False.
     """
+    if executor is not None:
+        return _evaluate(plan, executor)
+    with open_executor(plan.config) as opened:
+        return _evaluate(plan, opened)
+
+
+def _evaluate(plan: EvalPlan, executor: Executor) -> EvaluationResult:
     start = time.perf_counter()
     settings, jobs = plan.run_settings(), plan.jobs
     journal = EpisodeJournal(
@@ -113,7 +135,7 @@ def evaluate(plan: EvalPlan) -> EvaluationResult:
         outputs, complete = run_jobs(
             settings,
             todo,
-            plan.config.workers,
+            executor,
             progress=plan.config.progress,
             on_output=on_output,
             ordered=recorder is not None,

@@ -1,4 +1,5 @@
-"""Running evaluation episodes: one job per (policy, scene, start), in-process or on a pool.
+"""Running evaluation episodes: one job per (policy, scene, start), in-process, on a pool or on
+any other :data:`Executor` (``uav_lerobot.evaluation.ray_backend``: a Ray cluster).
 
 Every episode is seeded from (base seed, scene, start index) only, and each job builds its
 pilot afresh (checkpoints are loaded once per worker and reset), so results do not depend on
@@ -262,7 +263,7 @@ class EpisodeWorker:
 _WORKER: EpisodeWorker | None = None
 
 
-def _one_torch_thread(settings: RunSettings) -> int | None:
+def one_torch_thread(settings: RunSettings) -> int | None:
     """Keep torch to one thread when a checkpoint runs (the policy is a small MLP queried
     once per step: a second thread only syncs and competes with whatever runs beside it; on
     1 worker, 1.2x faster alone and 2x beside a busy torch process, docs/evaluation.md). The
@@ -281,7 +282,7 @@ def _init_worker(settings: RunSettings) -> None:
     worker when a checkpoint runs, and build this worker's state."""
     global _WORKER
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _one_torch_thread(settings)
+    one_torch_thread(settings)
     _WORKER = EpisodeWorker(settings)
 
 
@@ -290,12 +291,17 @@ def _run_in_worker(job: EpisodeJob) -> EpisodeOutput:
     return _WORKER.run(job)
 
 
+#: Runs ``jobs`` with ``settings`` and yields their outputs as they finish (in job order when
+#: the third argument, ``ordered``, is true); closing the iterator stops what still runs.
+Executor = Callable[[RunSettings, Sequence[EpisodeJob], bool], Iterator[EpisodeOutput]]
+
+
 def _outputs(
     settings: RunSettings, jobs: Sequence[EpisodeJob], workers: int, ordered: bool
 ) -> Iterator[EpisodeOutput]:
     if workers == 1:
         worker = EpisodeWorker(settings)
-        threads = _one_torch_thread(settings)
+        threads = one_torch_thread(settings)
         try:
             yield from map(worker.run, jobs)
         finally:
@@ -315,30 +321,43 @@ def _outputs(
         pool.join()
 
 
+def local_executor(workers: int = 2) -> Executor:
+    """An executor running jobs on ``workers`` processes of this machine (1: in this process;
+    never more processes than jobs)."""
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+
+    def execute(
+        settings: RunSettings, jobs: Sequence[EpisodeJob], ordered: bool
+    ) -> Iterator[EpisodeOutput]:
+        return _outputs(settings, jobs, max(1, min(workers, len(jobs))), ordered)
+
+    return execute
+
+
 def run_jobs(
     settings: RunSettings,
     jobs: Sequence[EpisodeJob],
-    workers: int = 2,
+    executor: Executor | None = None,
     progress: bool = True,
     on_output: Callable[[EpisodeOutput], None] | None = None,
     ordered: bool = False,
 ) -> tuple[list[EpisodeOutput], bool]:
-    """Run ``jobs`` on ``workers`` processes (1: in this process) with a progress bar.
+    """Run ``jobs`` on ``executor`` (default: :func:`local_executor`'s 2 processes) with a
+    progress bar.
 
     Returns the finished episodes in job order, without their recordings, and whether all of
     them finished (False after Ctrl-C, which stops the workers and keeps what was done).
     ``on_output`` sees each episode, recording included, as it finishes, or in job order if
     ``ordered``.
     """
-    if workers < 1:
-        raise ValueError(f"workers must be >= 1, got {workers}")
     order = {job: i for i, job in enumerate(jobs)}
     done: list[EpisodeOutput] = []
     bar = tqdm(
         total=len(jobs), desc="episodes", unit="ep", disable=not progress, dynamic_ncols=True
     )
     complete = True
-    outputs = _outputs(settings, jobs, max(1, min(workers, len(jobs))), ordered)
+    outputs = (executor or local_executor())(settings, jobs, ordered)
     try:
         for out in outputs:
             if on_output is not None:
