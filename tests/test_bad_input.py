@@ -79,6 +79,14 @@ CASES = [
         "--continue_past_goal: Couldn't parse 'maybe' into a bool",
         ("out",),
     ),
+    Case("uav-eval", ("--backend=spark", *EVAL), "--backend must be one of local, ray", ("out",)),
+    Case("uav-eval", ("--ray.address=auto", *EVAL), "--ray.address needs --backend=ray", ("out",)),
+    Case(
+        "uav-eval",
+        ("--backend=ray", "--ray.connect_timeout_s=0", *EVAL),
+        "--ray.connect_timeout_s must be > 0",
+        ("out",),
+    ),
     # uav-finetune
     Case(
         "uav-finetune",

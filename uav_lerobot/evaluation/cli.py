@@ -22,7 +22,7 @@ from uav_lerobot.evaluation.checkpoint import CheckpointError
 from uav_lerobot.evaluation.config import EvalConfig, plan_evaluation
 from uav_lerobot.evaluation.journal import JournalError
 from uav_lerobot.evaluation.pipeline import evaluate, open_executor, write_outputs
-from uav_lerobot.evaluation.ray_backend import RayBackendError
+from uav_lerobot.evaluation.ray_backend import RayBackendError, cluster_address
 from uav_lerobot.evaluation.report import RESULTS_MD
 
 _JOINED = ("policy.name", "policy.path", "policy.onnx", "label")
@@ -80,7 +80,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     names = ", ".join(p.name for p in plan.policies)
     where = f"{cfg.workers} worker(s)"
     if cfg.backend == "ray":
-        where = f"Ray ({cfg.ray.address or f'this machine, {cfg.workers} CPUs'})"
+        where = f"Ray ({cluster_address(cfg.ray) or f'this machine, {cfg.workers} CPUs'})"
     try:
         with open_executor(cfg) as executor:
             print(

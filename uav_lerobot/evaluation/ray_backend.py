@@ -33,11 +33,6 @@ from uav_lerobot.evaluation.runner import (
     one_torch_thread,
 )
 
-#: Where to read why a worker lacks a file.
-SHARED_FILES_HINT = (
-    "checkpoints and scene files must be at the same paths on every node (docs/scale_out.md)"
-)
-
 
 class RayBackendError(RuntimeError):
     """The Ray cluster cannot be reached, or an episode failed on it (a one-line message)."""
@@ -52,8 +47,14 @@ def _one_line(error: BaseException) -> str:
     return f"{type(error).__name__}: {text[0] if text else ''}".rstrip(": ")
 
 
+def cluster_address(args: RayArgs) -> str | None:
+    """The cluster ``--backend=ray`` joins: ``--ray.address``, else ``$RAY_ADDRESS`` (which
+    ``ray job submit`` sets); None: a Ray of this machine alone."""
+    return args.address or os.environ.get("RAY_ADDRESS") or None
+
+
 def _host_port(address: str) -> tuple[str, int]:
-    host, sep, port = address.rpartition(":")
+    host, sep, port = address.removeprefix("ray://").rpartition(":")
     if not sep or not host or not port.isdigit():
         raise RayBackendError(f"--ray.address must be auto or HOST:PORT, got {address!r}")
     return host, int(port)
@@ -90,28 +91,30 @@ def _init_in_time(timeout_s: float, **kwargs: Any) -> None:
 
 
 def connect(args: RayArgs, local_cpus: int) -> None:
-    """Join the cluster at ``args.address`` or, when it is unset, start a Ray on this machine
-    with ``local_cpus`` CPUs that listens on loopback only. Usage statistics stay off unless
-    ``RAY_USAGE_STATS_ENABLED`` says otherwise. Raises :class:`RayBackendError` (one line) when
-    the cluster cannot be reached within ``args.connect_timeout_s``."""
+    """Join the cluster at ``args.address`` (else at ``$RAY_ADDRESS``, which ``ray job submit``
+    sets) or, when neither is set, start a Ray on this machine with ``local_cpus`` CPUs that
+    listens on loopback only. Usage statistics stay off unless ``RAY_USAGE_STATS_ENABLED`` says
+    otherwise. Raises :class:`RayBackendError` (one line) when the cluster cannot be reached
+    within ``args.connect_timeout_s``."""
+    address = cluster_address(args)
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
-    if args.address is None:
+    if address is None:
         # Read when ray is imported: a one-machine Ray binds and advertises 127.0.0.1 only.
         os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
     import ray
 
-    if args.address is None:
+    if address is None:
         ray.init(num_cpus=local_cpus, include_dashboard=False, logging_level=logging.WARNING)
         return
-    if args.address != "auto":
-        host, port = _host_port(args.address)
+    if address != "auto":
+        host, port = _host_port(address)
         try:
             socket.create_connection((host, port), timeout=args.connect_timeout_s).close()
         except OSError as e:
             raise RayBackendError(
-                f"cannot reach the Ray cluster at {args.address}: {e.strerror or e}"
+                f"cannot reach the Ray cluster at {address}: {e.strerror or e}"
             ) from None
-    _init_in_time(args.connect_timeout_s, address=args.address, logging_level=logging.WARNING)
+    _init_in_time(args.connect_timeout_s, address=address, logging_level=logging.WARNING)
 
 
 def _absolute(settings: RunSettings) -> RunSettings:
@@ -130,12 +133,33 @@ def _absolute(settings: RunSettings) -> RunSettings:
 _CACHED: tuple[str, EpisodeWorker] | None = None
 
 
+def _node() -> str:
+    import ray
+
+    return ray.util.get_node_ip_address()
+
+
+def _check_files(settings: RunSettings) -> None:
+    """Raise :class:`EpisodeTaskError` when a checkpoint or floor-plan file of ``settings`` is
+    not on this node."""
+    paths = [p.path for p in settings.policies if p.path is not None]
+    paths += [given for _, given in settings.scene_files if given.endswith((".yaml", ".yml"))]
+    for path in paths:
+        if not Path(path).exists():
+            raise EpisodeTaskError(
+                f"{path} does not exist on Ray node {_node()}: checkpoints and scene files "
+                "must be at the same paths on every node (docs/scale_out.md)"
+            )
+
+
 def _worker(run: str, settings: RunSettings) -> EpisodeWorker:
     """This Ray worker process's episode worker for run ``run`` (a new run replaces it)."""
     global _CACHED
     if _CACHED is None or _CACHED[0] != run:
         if _CACHED is not None:
             _CACHED[1].close()
+            _CACHED = None
+        _check_files(settings)
         one_torch_thread(settings)
         _CACHED = (run, EpisodeWorker(settings))
     return _CACHED[1]
@@ -146,15 +170,13 @@ def run_episode_task(run: str, settings: RunSettings, job: EpisodeJob) -> Episod
     :class:`EpisodeTaskError` naming the job and the node."""
     try:
         return _worker(run, settings).run(job)
+    except EpisodeTaskError:
+        raise
     except Exception as e:
-        import ray
-
         spec = settings.policies[job.policy_index]
         where = f"{spec.name} on {job.scene} (start {job.start_index})"
-        hint = f"; {SHARED_FILES_HINT}" if isinstance(e, OSError) else ""
-        node = ray.util.get_node_ip_address()
         raise EpisodeTaskError(
-            f"episode {where} failed on Ray node {node}: {_one_line(e)}{hint}"
+            f"episode {where} failed on Ray node {_node()}: {_one_line(e)}"
         ) from None
 
 
@@ -170,10 +192,11 @@ def _result(ref: Any) -> EpisodeOutput:
         raise RayBackendError(f"a Ray task was lost: {_one_line(e)}") from None
 
 
-def _execute(
+def execute_on_ray(
     settings: RunSettings, jobs: Sequence[EpisodeJob], ordered: bool
 ) -> Iterator[EpisodeOutput]:
-    """Submit every job as a task (1 CPU each; Ray retries a task whose node died) and yield
+    """The :data:`~uav_lerobot.evaluation.runner.Executor` on the Ray this process is connected
+    to: submit every job as a task (1 CPU each; Ray retries a task whose node died) and yield
     the outputs as they come, or in job order; cancels what is left when closed."""
     import ray
 
@@ -199,7 +222,7 @@ def ray_executor(args: RayArgs, local_cpus: int) -> Iterator[Executor]:
     disconnect at the end (a Ray started here stops)."""
     connect(args, local_cpus)
     try:
-        yield _execute
+        yield execute_on_ray
     finally:
         import ray
 
