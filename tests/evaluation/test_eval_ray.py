@@ -18,7 +18,7 @@ import shutil
 import socket
 import subprocess
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from importlib import resources
 from pathlib import Path
 
@@ -119,6 +119,24 @@ def test_ray_episodes_equal_the_local_ones_and_resume_from_a_local_journal(
     fresh = plan_evaluation(_config(tmp_path / "fresh", backend="ray"))
     write_outputs(evaluate(fresh, execute_on_ray))
     assert _tables(tmp_path / "fresh") == _tables(tmp_path / "local")
+
+
+@requires_ray
+@pytest.mark.slow
+def test_ray_workers_load_a_checkpoint_from_a_relative_path(
+    ray_here: None,
+    tmp_path: Path,
+    make_bc_checkpoint: Callable[..., Path],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    make_bc_checkpoint("O4", tmp_path / "bc" / "pretrained_model")
+    monkeypatch.chdir(tmp_path)  # the Ray workers' working folder is not this one
+    policy = PolicyArgs(path="bc/pretrained_model")
+    local = plan_evaluation(_config(tmp_path / "local", policy=policy, starts=1))
+    write_outputs(evaluate(local))
+    plan = plan_evaluation(_config(tmp_path / "ray", policy=policy, starts=1, backend="ray"))
+    write_outputs(evaluate(plan, execute_on_ray))
+    assert _tables(tmp_path / "ray") == _tables(tmp_path / "local")
 
 
 @requires_ray
