@@ -15,9 +15,12 @@ import importlib.util
 import pickle
 import re
 import shutil
+import signal
 import socket
 import subprocess
 import sys
+import threading
+import time
 from collections.abc import Callable, Iterator
 from importlib import resources
 from pathlib import Path
@@ -174,6 +177,39 @@ def test_the_cli_starts_a_ray_of_its_own_and_writes_what_the_local_backend_write
         runs[backend] = _tables(out)
     assert "on Ray (this machine, 2 CPUs)" in proc.stderr
     assert runs["ray"] == runs["local"]
+
+
+@requires_ray
+@pytest.mark.slow
+def test_ctrl_c_cancels_the_tasks_and_keeps_the_finished_episodes(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    args = ["--policy=random,frontier", "--scene=test_A", "--starts=20", "--time-limit-s=300"]
+    proc = subprocess.Popen(
+        [*CLI, *args, "--backend=ray", f"--output-dir={out}"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    stderr = bytearray()
+
+    def read() -> None:
+        assert proc.stderr is not None
+        for chunk in iter(lambda: proc.stderr.read1(256), b""):
+            stderr.extend(chunk)
+
+    reader = threading.Thread(target=read)
+    reader.start()
+    deadline = time.monotonic() + 120
+    while not re.search(rb"[1-9]\d*/40", stderr) and time.monotonic() < deadline:
+        assert proc.poll() is None, stderr.decode(errors="replace")
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    proc.wait(timeout=60)
+    reader.join(timeout=10)
+    err = stderr.decode(errors="replace")
+    assert proc.returncode == 130, err
+    match = re.search(r"interrupted after (\d+) of 40 episodes", err)
+    assert match and "Traceback" not in err, err
+    assert _journal_entries(out / JOURNAL) == int(match.group(1)) >= 1
 
 
 def _refused(argv: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> str:
