@@ -168,6 +168,8 @@ def test_help_explains_the_flags():
         "--shield.turn_room",
         "--resume",
         "--continue_past_goal",
+        "--backend",
+        "--ray.address",
         "window_frontier (memoryless), random",
     ):
         assert flag in out

@@ -43,8 +43,9 @@ class RayArgs:
     """Where ``--backend=ray`` runs the episodes (docs/scale_out.md)."""
 
     # The Ray cluster to join: auto (the one this machine is part of, started by `ray start` or
-    # `ray up`) or HOST:PORT of its head node (the GCS port, 6379 by default). Unset: start a
-    # Ray on this machine alone, with --workers CPUs.
+    # `ray up`) or HOST:PORT of its head node (the GCS port, 6379 by default). Unset:
+    # $RAY_ADDRESS (set by `ray job submit`), else a Ray started on this machine alone, with
+    # --workers CPUs.
     address: str | None = None
     # Seconds to wait for the cluster to answer before giving up.
     connect_timeout_s: float = 15.0
