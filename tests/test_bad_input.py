@@ -83,6 +83,12 @@ CASES = [
     Case("uav-eval", ("--ray.address=auto", *EVAL), "--ray.address needs --backend=ray", ("out",)),
     Case(
         "uav-eval",
+        ("--backend=ray", "--ray.address=headnode", *EVAL),
+        "--ray.address must be auto or HOST:PORT, got 'headnode'",
+        ("out",),
+    ),
+    Case(
+        "uav-eval",
         ("--backend=ray", "--ray.connect_timeout_s=0", *EVAL),
         "--ray.connect_timeout_s must be > 0",
         ("out",),

@@ -48,7 +48,12 @@ def ray_here() -> Iterator[None]:
     """A Ray of this machine alone for the module's in-process runs (2 CPUs, no dashboard)."""
     import ray
 
-    ray.init(num_cpus=2, include_dashboard=False, logging_level="WARNING")
+    ray.init(
+        num_cpus=2,
+        include_dashboard=False,
+        object_store_memory=200 * 1024**2,  # a test's outputs are kB; leave the RAM to others
+        logging_level="WARNING",
+    )
     try:
         assert {n["NodeManagerAddress"] for n in ray.nodes()} == {"127.0.0.1"}
         yield

@@ -185,6 +185,15 @@ def _record_root(cfg: EvalConfig) -> Path:
     return root
 
 
+def ray_host_port(address: str) -> tuple[str, int]:
+    """``(host, port)`` of a ``--ray.address`` other than ``auto``; ``ValueError`` if it is
+    not ``HOST:PORT``."""
+    host, sep, port = address.removeprefix("ray://").rpartition(":")
+    if not sep or not host or not port.isdigit():
+        raise ValueError(f"--ray.address must be auto or HOST:PORT, got {address!r}")
+    return host, int(port)
+
+
 def _check_backend(cfg: EvalConfig) -> None:
     if cfg.backend not in BACKENDS:
         raise ValueError(f"--backend must be one of {', '.join(BACKENDS)}, got {cfg.backend!r}")
@@ -194,6 +203,8 @@ def _check_backend(cfg: EvalConfig) -> None:
         return
     if not cfg.ray.connect_timeout_s > 0:
         raise ValueError(f"--ray.connect_timeout_s must be > 0, got {cfg.ray.connect_timeout_s}")
+    if cfg.ray.address not in (None, "auto"):
+        ray_host_port(cfg.ray.address)
     if importlib.util.find_spec("ray") is None:  # not imported here: see ray_backend.connect
         raise ValueError(
             "--backend=ray needs Ray, which is not installed: pip install 'uav-lerobot[ray]'"

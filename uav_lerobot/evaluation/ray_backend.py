@@ -23,7 +23,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from uav_lerobot.evaluation.config import RayArgs
+from uav_lerobot.evaluation.config import RayArgs, ray_host_port
 from uav_lerobot.evaluation.runner import (
     EpisodeJob,
     EpisodeOutput,
@@ -51,13 +51,6 @@ def cluster_address(args: RayArgs) -> str | None:
     """The cluster ``--backend=ray`` joins: ``--ray.address``, else ``$RAY_ADDRESS`` (which
     ``ray job submit`` sets); None: a Ray of this machine alone."""
     return args.address or os.environ.get("RAY_ADDRESS") or None
-
-
-def _host_port(address: str) -> tuple[str, int]:
-    host, sep, port = address.removeprefix("ray://").rpartition(":")
-    if not sep or not host or not port.isdigit():
-        raise RayBackendError(f"--ray.address must be auto or HOST:PORT, got {address!r}")
-    return host, int(port)
 
 
 def _init_in_time(timeout_s: float, **kwargs: Any) -> None:
@@ -107,7 +100,10 @@ def connect(args: RayArgs, local_cpus: int) -> None:
         ray.init(num_cpus=local_cpus, include_dashboard=False, logging_level=logging.WARNING)
         return
     if address != "auto":
-        host, port = _host_port(address)
+        try:
+            host, port = ray_host_port(address)  # $RAY_ADDRESS was not checked by the plan
+        except ValueError as e:
+            raise RayBackendError(str(e)) from None
         try:
             socket.create_connection((host, port), timeout=args.connect_timeout_s).close()
         except OSError as e:
