@@ -189,11 +189,11 @@ def _class_ids_from_palette(image: Tensor, env_key: str) -> Tensor:
 
 
 def _one_hot(ids: Tensor, num_classes: int) -> Tensor:
-    """``(B, *S)`` int64 ids -> ``(B, num_classes, *S)`` float32 one-hot, built channels-last
+    """``(B, *S)`` integer ids -> ``(B, num_classes, *S)`` float32 one-hot, built channels-last
     (for images that is ``torch.channels_last`` memory, what the encoder's convs prefer)."""
     # A row lookup in the identity matrix: ~5x faster than scatter_ into zeros on a CPU.
     identity = torch.eye(num_classes, device=ids.device)
-    return torch.nn.functional.embedding(ids, identity).movedim(-1, 1)
+    return torch.nn.functional.embedding(ids.long(), identity).movedim(-1, 1)
 
 
 @functools.lru_cache(maxsize=8)
@@ -207,10 +207,13 @@ def _block_fraction_table(num_classes: int, device: str) -> Tensor:
 
 
 def _block_fractions(ids: Tensor, num_classes: int) -> Tensor:
-    """``(B, H, W)`` int64 ids -> ``(B, num_classes, H/2, W/2)`` float32 class fractions of
+    """``(B, H, W)`` integer ids -> ``(B, num_classes, H/2, W/2)`` float32 class fractions of
     each 2x2 block, channels-last: ``avg_pool2d(one_hot, 2)`` exactly, at a quarter of its
-    cost, by looking each block's code up in :func:`_block_fraction_table`."""
+    cost, by looking each block's code up in :func:`_block_fraction_table`. uint8 ids of at most
+    4 classes make uint8 codes (no int64 copy of the whole map)."""
     c = num_classes
+    if not (ids.dtype == torch.uint8 and c**4 <= 256):
+        ids = ids.long()
     code = (
         ids[:, 0::2, 0::2]
         + c * ids[:, 0::2, 1::2]
@@ -218,12 +221,13 @@ def _block_fractions(ids: Tensor, num_classes: int) -> Tensor:
         + c * c * c * ids[:, 1::2, 1::2]
     )
     table = _block_fraction_table(c, str(ids.device))
-    return torch.nn.functional.embedding(code, table).movedim(-1, 1)
+    return torch.nn.functional.embedding(code.long(), table).movedim(-1, 1)
 
 
 def _class_ids_from_numbers(values: Tensor, spec: InputSpec) -> Tensor:
-    """Class ids stored as numbers (any dtype) -> int64, checked to be integers in range
-    (integer dtypes, e.g. the replay buffer's uint8, skip the whole-number check)."""
+    """Class ids stored as numbers (any dtype) -> integer ids, checked to be integers in range:
+    int64 from floats; integer dtypes (e.g. the replay buffer's uint8) skip the whole-number
+    check and keep their dtype, which the encodings index with."""
     if values.dtype.is_floating_point:
         ids = torch.round(values.to(torch.float32))
         if not torch.equal(ids, values.to(torch.float32)):
@@ -235,7 +239,7 @@ def _class_ids_from_numbers(values: Tensor, spec: InputSpec) -> Tensor:
             f"{spec.env_key}: class ids must lie in [0, {spec.num_classes - 1}], "
             f"got {ids.min().item():g}..{ids.max().item():g}"
         )
-    return ids.to(torch.int64)
+    return ids if not ids.dtype.is_floating_point else ids.to(torch.int64)
 
 
 def _encode_class_image(value: Tensor, spec: InputSpec, batched: bool, map_pool: int) -> Tensor:
