@@ -31,8 +31,9 @@ from uav_lerobot.evaluation import cli
 from uav_lerobot.evaluation.config import EvalConfig, PolicyArgs, RayArgs, plan_evaluation
 from uav_lerobot.evaluation.journal import JOURNAL
 from uav_lerobot.evaluation.pipeline import evaluate, write_outputs
-from uav_lerobot.evaluation.ray_backend import RayBackendError, execute_on_ray
+from uav_lerobot.evaluation.ray_backend import execute_on_ray
 from uav_lerobot.evaluation.report import EPISODES_CSV, RESULTS_CSV, RESULTS_MD
+from uav_lerobot.ray_cluster import RayBackendError
 
 requires_ray = pytest.mark.skipif(
     importlib.util.find_spec("ray") is None,

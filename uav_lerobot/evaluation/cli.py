@@ -22,8 +22,8 @@ from uav_lerobot.evaluation.checkpoint import CheckpointError
 from uav_lerobot.evaluation.config import EvalConfig, plan_evaluation
 from uav_lerobot.evaluation.journal import JournalError
 from uav_lerobot.evaluation.pipeline import evaluate, open_executor, write_outputs
-from uav_lerobot.evaluation.ray_backend import RayBackendError, cluster_address
 from uav_lerobot.evaluation.report import RESULTS_MD
+from uav_lerobot.ray_cluster import RayBackendError, cluster_address
 
 _JOINED = ("policy.name", "policy.path", "policy.onnx", "label")
 #: What ``--help`` says of the section flags.

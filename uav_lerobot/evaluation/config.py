@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -14,12 +13,11 @@ from uav_lerobot.evaluation.metrics import DEFAULT_COVERAGE_TIMES, report_times
 from uav_lerobot.evaluation.policies import PolicySpec, resolve_policies
 from uav_lerobot.evaluation.runner import EpisodeJob, RunSettings
 from uav_lerobot.experts.shield import ShieldConfig
+from uav_lerobot.ray_cluster import RayArgs, check_backend
 from uav_lerobot.scenes.catalog import TEST_SCENES, load_scene, scene_list
 from uav_lerobot.scenes.spawns import evaluation_start_indices
 
 CONTROLLERS = ("ideal", "quadrotor")
-#: Where the episodes run: ``local`` (this machine's processes) or ``ray`` (a Ray cluster).
-BACKENDS = ("local", "ray")
 
 
 @dataclass
@@ -37,19 +35,6 @@ class PolicyArgs:
     # ONNX file(s) written by uav-export, flown with onnxruntime (labelled <file stem>.onnx);
     # repeat the flag or comma-separate for several.
     onnx: str | None = None
-
-
-@dataclass
-class RayArgs:
-    """Where ``--backend=ray`` runs the episodes (docs/scale_out.md)."""
-
-    # The Ray cluster to join: auto (the one this machine is part of, started by `ray start` or
-    # `ray up`) or HOST:PORT of its head node (the GCS port, 6379 by default). Unset:
-    # $RAY_ADDRESS (set by `ray job submit`), else a Ray started on this machine alone, with
-    # --workers CPUs.
-    address: str | None = None
-    # Seconds to wait for the cluster to answer before giving up.
-    connect_timeout_s: float = 15.0
 
 
 @dataclass
@@ -186,39 +171,13 @@ def _record_root(cfg: EvalConfig) -> Path:
     return root
 
 
-def ray_host_port(address: str) -> tuple[str, int]:
-    """``(host, port)`` of a ``--ray.address`` other than ``auto``; ``ValueError`` if it is
-    not ``HOST:PORT``."""
-    host, sep, port = address.removeprefix("ray://").rpartition(":")
-    if not sep or not host or not port.isdigit():
-        raise ValueError(f"--ray.address must be auto or HOST:PORT, got {address!r}")
-    return host, int(port)
-
-
-def _check_backend(cfg: EvalConfig) -> None:
-    if cfg.backend not in BACKENDS:
-        raise ValueError(f"--backend must be one of {', '.join(BACKENDS)}, got {cfg.backend!r}")
-    if cfg.backend != "ray":
-        if cfg.ray.address is not None:
-            raise ValueError("--ray.address needs --backend=ray")
-        return
-    if not cfg.ray.connect_timeout_s > 0:
-        raise ValueError(f"--ray.connect_timeout_s must be > 0, got {cfg.ray.connect_timeout_s}")
-    if cfg.ray.address not in (None, "auto"):
-        ray_host_port(cfg.ray.address)
-    if importlib.util.find_spec("ray") is None:  # not imported here: see ray_backend.connect
-        raise ValueError(
-            "--backend=ray needs Ray, which is not installed: pip install 'uav-lerobot[ray]'"
-        )
-
-
 def plan_evaluation(cfg: EvalConfig) -> EvalPlan:
     """Check ``cfg`` and resolve it; ``ValueError``/``FileNotFoundError`` say what is wrong."""
     if cfg.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {cfg.workers}")
     if not cfg.time_limit_s > 0:
         raise ValueError(f"--time_limit_s must be > 0, got {cfg.time_limit_s}")
-    _check_backend(cfg)
+    check_backend(cfg.backend, cfg.ray)
     if cfg.controller not in CONTROLLERS:
         raise ValueError(
             f"--controller must be one of {', '.join(CONTROLLERS)}, got {cfg.controller!r}"

@@ -82,7 +82,7 @@ def save_recording(recorder: DatasetRecorder, out: EpisodeOutput) -> int:
 @contextlib.contextmanager
 def open_executor(cfg: EvalConfig) -> Iterator[Executor]:
     """The executor of ``--backend``: ``local`` (``--workers`` processes) or ``ray`` (connected
-    on entry, :class:`~uav_lerobot.evaluation.ray_backend.RayBackendError` if it cannot be)."""
+    on entry, :class:`~uav_lerobot.ray_cluster.RayBackendError` if it cannot be)."""
     if cfg.backend == "ray":
         from uav_lerobot.evaluation.ray_backend import ray_executor
 
