@@ -24,7 +24,7 @@ import os
 import shutil
 import signal
 import time
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
@@ -372,26 +372,40 @@ class EpisodeOutcome:
         return self.episode_index is not None
 
 
-def record_episode(
+@dataclass(frozen=True)
+class FlownEpisode:
+    """One episode flown for recording: how it ended and, unless it was dropped, its
+    provenance record (``record`` is None after DISCARD or QUIT)."""
+
+    end: str
+    steps: int
+    coverage: float
+    seed: int
+    record: dict[str, Any] | None
+
+
+def fly_episode(
     env: ExploreEnv | gym.Wrapper,
     pilot: Pilot,
-    recorder: DatasetRecorder,
     seed: int,
     provenance: Mapping[str, Any],
+    add_frame: Callable[[dict[str, Any]], None],
     task: str = DEFAULT_TASK,
     progress: bool = True,
-) -> EpisodeOutcome:
+    label: str = "episode",
+) -> FlownEpisode:
     """Fly one episode with ``pilot`` on ``env`` (an ``ExploreEnv(observations="all")``, or
-    that env inside wrappers such as the footprint shield's) and record it.
+    that env inside wrappers such as the footprint shield's), handing every frame (a
+    :func:`~uav_lerobot.data.features.frame_from_step` dict) to ``add_frame`` as it is flown.
 
     The env is reset with ``seed``; ``provenance`` (scene, expert, mode, controller,
-    augmentation...) is completed with the seed and the spawn pose, written into the task
-    string and the sidecar. The recorded action is the pilot's ``label`` when it has one (a
+    augmentation...) is completed with the seed and the spawn pose and written into each
+    frame's task string. The recorded action is the pilot's ``label`` when it has one (a
     DAgger pilot flies one policy and labels with the expert), else the flown action (after
-    the shield, when ``env`` has one: its ``info["executed_action"]``). The
-    pilot's SAVE keeps the episode, DISCARD drops it, QUIT drops it (the caller stops); an
-    episode that terminates or is truncated is saved. Real-time pilots are paced to the env's
-    policy rate (4 Hz).
+    the shield, when ``env`` has one: its ``info["executed_action"]``). The pilot's DISCARD
+    and QUIT end the episode without a record; an episode that terminates, is truncated or
+    is SAVEd gets one. Real-time pilots are paced to the env's policy rate (4 Hz); the
+    progress bar is named ``label``.
     """
     base = env.unwrapped
     if not isinstance(base, ExploreEnv) or set(base.observation_keys) != set(ALL_KEYS):
@@ -405,7 +419,7 @@ def record_episode(
     max_steps = int(round(base.time_limit_s / dt))
     bar = tqdm(
         total=max_steps,
-        desc=f"episode {recorder.num_episodes} {info['scene']} seed={seed}",
+        desc=f"{label} {info['scene']} seed={seed}",
         unit="step",
         disable=not progress,
         leave=True,
@@ -417,9 +431,9 @@ def record_episode(
             tick = time.monotonic()
             action = np.asarray(pilot.act(base, obs), dtype=np.float32)
             next_obs, reward, terminated, truncated, next_info = env.step(action)
-            label = getattr(pilot, "label", None)  # DAgger: the expert's action, not the flown
+            label_action = getattr(pilot, "label", None)  # DAgger: the expert's, not the flown
             flown = next_info.get("executed_action", action)
-            recorded = np.asarray(flown if label is None else label, dtype=np.float32)
+            recorded = np.asarray(flown if label_action is None else label_action, np.float32)
             control = pilot.control()
             steps += 1
             coverage = float(next_info["coverage"])
@@ -440,20 +454,16 @@ def record_episode(
                 truncated=end in ("truncated", "saved"),
                 task=episode_task,
             )
-            recorder.add_frame(frame)
+            add_frame(frame)
             bar.update(1)
             bar.set_postfix(coverage=f"{coverage:.1%}", refresh=False)
             obs, info = next_obs, next_info
             if pilot.realtime:
                 time.sleep(max(0.0, dt - (time.monotonic() - tick)))
-    except BaseException:
-        recorder.discard_episode()
-        raise
     finally:
         bar.close()
     if end in ("discarded", "quit"):
-        recorder.discard_episode()
-        return EpisodeOutcome(end, steps, coverage, seed, None)
+        return FlownEpisode(end, steps, coverage, seed, None)
     record = {
         **prov,
         "steps": steps,
@@ -467,7 +477,40 @@ def record_episode(
         "started_at": started.isoformat(timespec="seconds"),
         "versions": _versions(),
     }
-    return EpisodeOutcome(end, steps, coverage, seed, recorder.save_episode(record))
+    return FlownEpisode(end, steps, coverage, seed, record)
+
+
+def record_episode(
+    env: ExploreEnv | gym.Wrapper,
+    pilot: Pilot,
+    recorder: DatasetRecorder,
+    seed: int,
+    provenance: Mapping[str, Any],
+    task: str = DEFAULT_TASK,
+    progress: bool = True,
+) -> EpisodeOutcome:
+    """Fly one episode (:func:`fly_episode`) straight into ``recorder`` and commit it; the
+    record goes to the provenance sidecar. An episode without a record (DISCARD, QUIT) or
+    one that raises is dropped (the caller stops after QUIT)."""
+    try:
+        flown = fly_episode(
+            env,
+            pilot,
+            seed,
+            provenance,
+            recorder.add_frame,
+            task,
+            progress,
+            label=f"episode {recorder.num_episodes}",
+        )
+    except BaseException:
+        recorder.discard_episode()
+        raise
+    if flown.record is None:
+        recorder.discard_episode()
+        return EpisodeOutcome(flown.end, flown.steps, flown.coverage, seed, None)
+    index = recorder.save_episode(flown.record)
+    return EpisodeOutcome(flown.end, flown.steps, flown.coverage, seed, index)
 
 
 def _versions() -> dict[str, str]:
