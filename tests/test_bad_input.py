@@ -136,6 +136,26 @@ CASES = [
     Case("uav-record", ("--shield.margin=-1", *REC), "--shield.margin must be >= 0", ("ds",)),
     Case("uav-record", ("--spawn=north", *REC), "spawn must be 'train' or a start index", ("ds",)),
     Case("uav-record", ("--time-limit-s=0", *REC), "time_limit_s must be > 0", ("ds",)),
+    Case("uav-record", ("--backend=spark", *REC), "--backend must be one of local, ray", ("ds",)),
+    Case("uav-record", ("--ray.address=auto", *REC), "--ray.address needs --backend=ray", ("ds",)),
+    Case(
+        "uav-record",
+        ("--backend=ray", "--ray.address=headnode", *REC),
+        "--ray.address must be auto or HOST:PORT, got 'headnode'",
+        ("ds",),
+    ),
+    Case(
+        "uav-record",
+        ("--backend=ray", "--expert=keyboard", *REC),
+        "--backend=ray flies scripted experts only",
+        ("ds",),
+    ),
+    Case(
+        "uav-record",
+        ("--backend=ray", "--learner-path={tmp}", *REC),
+        "--backend=ray does not fly a --learner-path yet",
+        ("ds",),
+    ),
     # uav-viz
     Case(
         "uav-viz",

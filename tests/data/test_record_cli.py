@@ -75,6 +75,10 @@ def test_help_explains_every_option(capsys: pytest.CaptureFixture[str]) -> None:
         "progress",
         "shield.margin",
         "shield.turn_steps",
+        "backend",
+        "ray.address",
+        "ray.connect_timeout_s",
+        "workers",
     ):
         assert f"--{option} " in out, option
     for word in (

@@ -11,13 +11,16 @@ Options may be spelled ``--repo-id`` or ``--repo_id`` (draccus). See ``docs/data
 
 from __future__ import annotations
 
+import contextlib
+import itertools
 import logging
 import sys
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import yaml
 
@@ -33,6 +36,7 @@ from uav_lerobot.envs.registration import TIME_LIMIT_S
 from uav_lerobot.experts.base import Pilot
 from uav_lerobot.experts.dagger import DAggerPilot
 from uav_lerobot.experts.shield import ShieldConfig
+from uav_lerobot.ray_cluster import RayArgs, RayBackendError, check_backend, connected
 from uav_lerobot.scenes.catalog import scene_list
 
 logger = logging.getLogger(__name__)
@@ -59,6 +63,8 @@ class RecordConfig:
     With --learner-path, the checkpoint flies and the expert only labels (DAgger; --beta mixes in
     the expert's own actions). --shield.margin flies every action through the footprint shield
     (docs/shield.md); the recorded action is then the one flown, or DAgger's label.
+    --backend=ray flies scripted experts' episodes as Ray tasks on a cluster while this process
+    writes them, in order, as above (docs/scale_out.md).
     Examples: uav-record --expert=frontier --scene=train_1 --episodes=10 --repo-id=local/uav_expert
     ; uav-record --recipe=datasets/thesis_expert.yaml --repo-id=local/thesis_expert
     ; uav-record --scene=train_1 --episodes=12 --seed=6000 --time-limit-s=300
@@ -108,6 +114,14 @@ class RecordConfig:
     # The footprint shield every flown action passes (a DAgger learner's too, so its episodes
     # reach the states it stalls in instead of ending at its first crash).
     shield: ShieldConfig = field(default_factory=ShieldConfig)
+    # With --backend=ray and no --ray.address, the CPUs of the Ray started on this machine
+    # (the local backend records in this process).
+    workers: int = 2
+    # Where the episodes fly: local (in this process) or ray (one Ray task per episode on the
+    # cluster of --ray.address, scripted experts only; needs `pip install 'uav-lerobot[ray]'`).
+    # This process writes every episode either way, so the dataset is the same.
+    backend: str = "local"
+    ray: RayArgs = field(default_factory=RayArgs)
 
 
 @dataclass(frozen=True)
@@ -286,6 +300,53 @@ def _seeds(entry: RecipeEntry, recorded: set[int]) -> Iterator[int]:
         seed += 1
 
 
+def entry_provenance(
+    entry: RecipeEntry, learner: Learner | None = None, shield: ShieldConfig | None = None
+) -> dict[str, Any]:
+    """The provenance every episode of ``entry`` starts from (the recorder adds the seed, the
+    spawn pose and the outcome)."""
+    prov: dict[str, Any] = {
+        "scene": entry.scene,
+        "expert": entry.expert,
+        "mode": entry.mode,
+        "controller": entry.controller,
+        "augmentation": "none",
+        "spawn_spec": entry.spawn,
+        "time_limit_s": entry.time_limit_s,
+    }
+    if learner is not None:
+        prov |= {"learner": learner.path, "beta": learner.beta}
+    if shield is not None and shield.on:
+        prov["shield"] = asdict(shield)
+    return prov
+
+
+def recorded_seeds(recorder: DatasetRecorder, prov: Mapping[str, Any]) -> set[int]:
+    """Seeds ``recorder``'s dataset already holds for the scene, expert, mode, controller,
+    learner and shield of ``prov``."""
+    return {
+        int(r["seed"])
+        for r in recorder.provenance.values()
+        if _entry_key(r) == _entry_key(prov) and r.get("seed") is not None
+    }
+
+
+def _done(entry: RecipeEntry, recorded: set[int]) -> int:
+    """Episodes of a seeded ``entry`` already recorded (logged); 0 without a seed."""
+    if entry.seed is None:
+        return 0
+    done = len(recorded & set(range(entry.seed, entry.seed + entry.episodes)))
+    if done:
+        logger.info("%s: %d of %d episodes already recorded", entry.scene, done, entry.episodes)
+    return done
+
+
+def episode_seeds(entry: RecipeEntry, recorded: set[int]) -> list[int]:
+    """The seeds of the episodes ``entry`` still needs when every one of them is saved (a
+    scripted expert's): seed, seed+1... skipping ``recorded``, random without a seed."""
+    return list(itertools.islice(_seeds(entry, recorded), entry.episodes - _done(entry, recorded)))
+
+
 @dataclass(frozen=True)
 class Learner:
     """DAgger: the checkpoint that flies while the expert labels, and the expert's share."""
@@ -314,6 +375,21 @@ class Learner:
             raise RecorderError(f"learner {self.path}: {err}") from err
 
 
+def entry_env(entry: RecipeEntry, shield: ShieldConfig | None = None) -> gym.Env:
+    """The env ``entry``'s episodes fly in: every observation, inside the shield when given."""
+    from uav_lerobot.envs.explore_env import ExploreEnv
+    from uav_lerobot.experts.shield_wrapper import shielded
+
+    base = ExploreEnv(
+        scene=entry.scene,
+        observations="all",
+        controller=entry.controller,
+        spawn=entry.spawn,
+        time_limit_s=entry.time_limit_s,
+    )
+    return base if shield is None else shielded(base, shield)
+
+
 def record_entries(
     entries: Sequence[RecipeEntry],
     recorder: DatasetRecorder,
@@ -330,49 +406,17 @@ def record_entries(
     labels the states (DAgger). With ``shield`` on, every flown action passes it (recorded in
     each episode's provenance).
     """
-    from uav_lerobot.envs.explore_env import ExploreEnv
-    from uav_lerobot.experts.shield_wrapper import shielded
-
     if learner is not None and any(e.expert in TELEOP_EXPERTS for e in entries):
         raise RecorderError("DAgger (--learner-path) needs a scripted expert to label states")
     learner_pilot = learner.load() if learner is not None else None
     outcomes: list[EpisodeOutcome] = []
     for entry in entries:
-        prov = {
-            "scene": entry.scene,
-            "expert": entry.expert,
-            "mode": entry.mode,
-            "controller": entry.controller,
-            "augmentation": "none",
-            "spawn_spec": entry.spawn,
-            "time_limit_s": entry.time_limit_s,
-        }
-        if learner is not None:
-            prov |= {"learner": learner.path, "beta": learner.beta}
-        if shield is not None and shield.on:
-            prov["shield"] = asdict(shield)
-        recorded = {
-            int(r["seed"])
-            for r in recorder.provenance.values()
-            if _entry_key(r) == _entry_key(prov) and r.get("seed") is not None
-        }
-        done = (
-            0
-            if entry.seed is None
-            else len(recorded & set(range(entry.seed, entry.seed + entry.episodes)))
-        )
-        if done:
-            logger.info("%s: %d of %d episodes already recorded", entry.scene, done, entry.episodes)
+        prov = entry_provenance(entry, learner, shield)
+        recorded = recorded_seeds(recorder, prov)
+        done = _done(entry, recorded)
         if done >= entry.episodes:
             continue
-        base = ExploreEnv(
-            scene=entry.scene,
-            observations="all",
-            controller=entry.controller,
-            spawn=entry.spawn,
-            time_limit_s=entry.time_limit_s,
-        )
-        env = base if shield is None else shielded(base, shield)
+        env = entry_env(entry, shield)
         teleop = entry.expert in TELEOP_EXPERTS
         pilot = make_pilot(entry.expert, entry.mode) if teleop else None
         seeds = _seeds(entry, recorded)
@@ -409,6 +453,25 @@ def record_entries(
     return outcomes
 
 
+def _check_backend(cfg: RecordConfig, entries: Sequence[RecipeEntry]) -> None:
+    """``--backend`` and ``--ray.*``, and what the Ray backend cannot fly (``RecorderError``)."""
+    try:
+        check_backend(cfg.backend, cfg.ray)
+    except ValueError as err:
+        raise RecorderError(str(err)) from None
+    if cfg.backend != "ray":
+        return
+    if cfg.workers < 1:
+        raise RecorderError(f"--workers must be >= 1, got {cfg.workers}")
+    if teleop := sorted({e.expert for e in entries} & set(TELEOP_EXPERTS)):
+        raise RecorderError(
+            f"--backend=ray flies scripted experts only: a {teleop[0]} pilot flies on this "
+            "machine (--backend=local)"
+        )
+    if cfg.learner_path:
+        raise RecorderError("--backend=ray does not fly a --learner-path yet: use --backend=local")
+
+
 def run(cfg: RecordConfig) -> list[EpisodeOutcome]:
     """Record what ``cfg`` asks for (see :class:`RecordConfig`)."""
     entries = entries_from_config(cfg)
@@ -416,9 +479,21 @@ def run(cfg: RecordConfig) -> list[EpisodeOutcome]:
         raise RecorderError("--beta applies to DAgger only: give --learner-path too")
     if cfg.learner_path and any(e.expert in TELEOP_EXPERTS for e in entries):
         raise RecorderError("DAgger (--learner-path) needs a scripted expert to label states")
+    _check_backend(cfg, entries)
     learner = Learner(cfg.learner_path, cfg.beta) if cfg.learner_path else None
-    with DatasetRecorder(cfg.repo_id, cfg.root, resume=cfg.resume) as recorder:
-        outcomes = record_entries(entries, recorder, cfg.task, cfg.progress, learner, cfg.shield)
+    on_ray = cfg.backend == "ray"
+    with (
+        connected(cfg.ray, cfg.workers) if on_ray else contextlib.nullcontext(),
+        DatasetRecorder(cfg.repo_id, cfg.root, resume=cfg.resume) as recorder,
+    ):
+        if on_ray:
+            from uav_lerobot.data.ray_record import record_entries_on_ray
+
+            outcomes = record_entries_on_ray(entries, recorder, cfg.task, cfg.progress, cfg.shield)
+        else:
+            outcomes = record_entries(
+                entries, recorder, cfg.task, cfg.progress, learner, cfg.shield
+            )
         logger.info(
             "%s: %d episodes saved in this run, %d in the dataset at %s",
             cfg.repo_id,
@@ -439,7 +514,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(done.code or 0)
     try:
         run(cfg)
-    except RecorderError as err:
+    except (RecorderError, RayBackendError) as err:
         print(f"uav-record: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
