@@ -11,6 +11,7 @@ os.environ["RAY_USAGE_STATS_ENABLED"] = "0"
 os.environ.pop("RAY_ADDRESS", None)
 
 # ruff: noqa: E402 - the imports below must follow the environment block
+import contextlib
 import importlib.util
 import shutil
 import signal
@@ -153,38 +154,66 @@ def _cli(root: Path, *extra: str) -> list[str]:
     ]
 
 
-@requires_ray
-@pytest.mark.slow
-def test_kill9_of_the_driver_keeps_the_committed_episodes_and_resume_completes(
-    tmp_path: Path,
-) -> None:
-    root = tmp_path / "ds"
-    # A session of its own: whatever of its Ray outlives the kill is ended with it below.
-    proc = subprocess.Popen(
+def _start(root: Path) -> subprocess.Popen:
+    """``uav-record --backend=ray`` in a session of its own (whatever of its Ray outlives a
+    kill is ended with the session)."""
+    return subprocess.Popen(
         _cli(root), stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True
     )
+
+
+def _end_session(proc: subprocess.Popen) -> None:
+    with contextlib.suppress(ProcessLookupError):  # nothing of it left
+        os.killpg(proc.pid, signal.SIGKILL)
+
+
+def _wait_committed(proc: subprocess.Popen, root: Path, episodes: int) -> None:
+    deadline = time.monotonic() + 180
+    while not ((root / PROVENANCE_FILE).is_file() and len(read_sidecar(root)) >= episodes):
+        assert proc.poll() is None, proc.communicate()[1][-2000:]
+        assert time.monotonic() < deadline, "the recording never got going"
+        time.sleep(0.05)
+
+
+def _seeds(root: Path) -> list[int]:
+    return [p["seed"] for p in episode_provenance(root)]
+
+
+@requires_ray
+@pytest.mark.slow
+def test_kill9_and_ctrl_c_of_the_driver_keep_the_committed_episodes_and_resume_completes(
+    tmp_path: Path,
+) -> None:
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    root = tmp_path / "ds"
+    proc = _start(root)
     try:
-        deadline = time.monotonic() + 180
-        while not ((root / PROVENANCE_FILE).is_file() and len(read_sidecar(root)) >= 2):
-            assert proc.poll() is None, proc.communicate()[1][-2000:]
-            assert time.monotonic() < deadline, "the recording never got going"
-            time.sleep(0.05)
+        _wait_committed(proc, root, 2)
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=30)
     finally:
-        os.killpg(proc.pid, signal.SIGKILL)
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
-
+        _end_session(proc)
     repair_dataset(root)  # as --resume does first: the kill may have cut a commit short
     saved = LeRobotDataset("local/ray", root=root).num_episodes
-    assert 2 <= saved < 8
-    assert [p["seed"] for p in episode_provenance(root)] == list(range(saved))
+    assert 2 <= saved < 8 and _seeds(root) == list(range(saved))
+
+    proc = _start(root)  # --resume=true: only the missing seeds
+    try:
+        _wait_committed(proc, root, saved + 1)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        _end_session(proc)
+    assert proc.returncode == 130 and b"interrupted" in err, err[-2000:]
+    assert not (root / ".uav_commit").exists()  # Ctrl-C waited for the commit to end
+    saved = LeRobotDataset("local/ray", root=root).num_episodes
+    assert saved < 8 and _seeds(root) == list(range(saved))
 
     done = subprocess.run(_cli(root), capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     ds = LeRobotDataset("local/ray", root=root)
-    assert ds.num_episodes == 8 and len(ds) == 8 * 40
-    assert [p["seed"] for p in episode_provenance(root)] == list(range(8))
+    assert ds.num_episodes == 8 and len(ds) == 8 * 40 and _seeds(root) == list(range(8))
 
 
 def _refused(argv: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> str:
