@@ -19,9 +19,9 @@ import time
 
 import numpy as np
 import torch
-
 from lerobot_policy_uav.networks import UAVActor, UAVNetworkSpec
 from lerobot_policy_uav.observations import encode_observation
+
 from uav_lerobot.envs.explore_env import ExploreEnv
 from uav_lerobot.experts.frontier import FrontierExpert
 
@@ -107,21 +107,30 @@ def main() -> None:
     heldout_floors = [f"gen:{1200 + i}" for i in range(args.heldout_floors)]
     train = fly(train_floors, args.episodes, args.seed, args.max_steps)
     heldout = fly(heldout_floors, args.episodes, args.seed + 1, args.max_steps)
-    print(f"frames: {len(train['action'])} fitted ({', '.join(train_floors)}), "
-          f"{len(heldout['action'])} held out ({', '.join(heldout_floors)})")
+    print(
+        f"frames: {len(train['action'])} fitted ({', '.join(train_floors)}), "
+        f"{len(heldout['action'])} held out ({', '.join(heldout_floors)})"
+    )
     median = np.median(train["action"], axis=0)
     const_train = np.abs(train["action"] - median).mean(axis=0)
     const_heldout = np.abs(heldout["action"] - median).mean(axis=0)
-    print("| layout | ms fwd+bwd | fitted L1 fwd | fitted L1 yaw | held-out L1 fwd | "
-          "held-out L1 yaw |")
+    print(
+        "| layout | ms fwd+bwd | fitted L1 fwd | fitted L1 yaw | held-out L1 fwd | "
+        "held-out L1 yaw |"
+    )
     print("|---|---|---|---|---|---|")
-    print(f"| constant (median action) | - | {const_train[0]:.3f} | {const_train[1]:.3f} | "
-          f"{const_heldout[0]:.3f} | {const_heldout[1]:.3f} |")
+    print(
+        f"| constant (median action) | - | {const_train[0]:.3f} | {const_train[1]:.3f} | "
+        f"{const_heldout[0]:.3f} | {const_heldout[1]:.3f} |"
+    )
     for name, layout in LAYOUTS.items():
         actor, ms = fit(layout, train, args.updates, args.seed)
         fitted, held = l1(actor, train, layout["map_pool"]), l1(actor, heldout, layout["map_pool"])
-        print(f"| {name} | {ms:.1f} | {fitted[0]:.3f} | {fitted[1]:.3f} | {held[0]:.3f} | "
-              f"{held[1]:.3f} |", flush=True)
+        print(
+            f"| {name} | {ms:.1f} | {fitted[0]:.3f} | {fitted[1]:.3f} | {held[0]:.3f} | "
+            f"{held[1]:.3f} |",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

@@ -54,8 +54,9 @@ from uav_lerobot.data.provenance import read_sidecar
 from uav_lerobot.evaluation.journal import resume_flags
 
 #: The network the committed results were trained with (the thesis's layout: a ConvNeXt with
-#: average pooling on the full map, the 1-D inputs as they are, the critics with encoders of their own), so a
-#: rerun reproduces them; uav_bc and uav-finetune default to the cheaper shared CNN.
+#: average pooling on the full map, the 1-D inputs as they are, the critics with encoders of
+#: their own), so a rerun reproduces them; uav_bc and uav-finetune default to the cheaper
+#: shared CNN.
 THESIS_NETWORK = (
     "--policy.encoder=convnext_gap",
     "--policy.map_pool=1",

@@ -6,11 +6,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from lerobot.configs import FeatureType, PipelineFeatureType, PolicyFeature
 from lerobot.envs.utils import preprocess_observation
 from lerobot_policy_uav.networks import ENCODERS, UAVEncoder, UAVNetworkSpec
-from hypothesis import given, settings
-from hypothesis import strategies as st
 from lerobot_policy_uav.observations import (
     MAP_POOLS,
     check_map_pool,

@@ -46,6 +46,8 @@ def seed_pools(labels: Sequence[str]) -> dict[str, list[str]]:
         if match:
             pools.setdefault(match["name"] + match["suffix"], []).append(label)
     return pools
+
+
 #: Observation set of the baselines unless ``--observations`` says otherwise.
 DEFAULT_OBSERVATIONS = "O4"
 
@@ -129,9 +131,9 @@ def resolve_policies(
     policy flies through that footprint shield, its label ending in :func:`shield_label`. With
     ``sample_actions`` checkpoints draw their actions from their distribution, labelled
     ``+sampled`` (the baselines are unchanged). Labels ``<name>@<tag>`` are seeds of ``<name>``
-    (:func:`seed_pools`), a name no other policy may have. Checkpoint ``i`` is labelled ``labels[i]``,
-    else by :func:`~uav_lerobot.evaluation.checkpoint.default_label` (``bc``, ``sac``,
-    ``bc_sac``); a repeated label gets ``#2``, ``#3``... Raises ``ValueError`` for unknown
+    (:func:`seed_pools`), a name no other policy may have. Checkpoint ``i`` is labelled
+    ``labels[i]``, else by :func:`~uav_lerobot.evaluation.checkpoint.default_label` (``bc``,
+    ``sac``, ``bc_sac``); a repeated label gets ``#2``, ``#3``... Raises ``ValueError`` for unknown
     baselines or modes, unreadable checkpoints or unsupported policy types, more labels than
     checkpoints, and when nothing is given. ``onnx_files`` (``uav-export`` files) fly with
     onnxruntime, labelled ``<file stem>.onnx``, on the observation set they were exported for.
