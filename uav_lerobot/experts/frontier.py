@@ -251,8 +251,13 @@ class FrontierExpert(ScriptedPilot):
         ep, s = self._ep, sensors(env)
         ep.guard.mark_free(s.pose[0], s.pose[1], min(s.drone.half_size[:2]))
         ep.history.append(s.pose[:2])
-        action = self._escaping(s) if ep.escape_left > 0 else self._guarded(s)
+        action = self._command(s)
         return np.array([np.clip(action[0], 0.0, 1.0), np.clip(action[1], -1.0, 1.0)], np.float32)
+
+    def _command(self, s: Sensors) -> tuple[float, float]:
+        """This step's action before clipping to the box: an escape move while one runs, else
+        the decided action through the safety layers (subclasses fly other commands)."""
+        return self._escaping(s) if self._ep.escape_left > 0 else self._guarded(s)
 
     def _guarded(self, s: Sensors) -> tuple[float, float]:
         """The decided action through the safety layers; starts an escape when held still."""

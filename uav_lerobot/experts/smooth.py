@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from uav_lerobot.experts.following import depth_line_speed_cap, heading_error
-from uav_lerobot.experts.frontier import FrontierConfig, FrontierExpert, Sensors, sensors
+from uav_lerobot.experts.frontier import FrontierConfig, FrontierExpert, Sensors
 from uav_lerobot.experts.targets import Plan, TargetConfig
 
 if TYPE_CHECKING:
@@ -107,15 +107,9 @@ class SmoothExpert(FrontierExpert):
         super().reset(env)
         self._side = 0.0
 
-    def act(self, env: ExploreEnv, obs: dict[str, np.ndarray]) -> np.ndarray:
-        """The action for the current step, float32 ``(forward, yaw_rate)`` within the box."""
-        if self._ep is None:
-            self.reset(env)
-        ep, s = self._ep, sensors(env)
-        ep.guard.mark_free(s.pose[0], s.pose[1], min(s.drone.half_size[:2]))
-        ep.history.append(s.pose[:2])
-        forward, yaw = self._decide(s)
-        return np.array([np.clip(forward, 0.0, 1.0), np.clip(yaw, -1.0, 1.0)], np.float32)
+    def _command(self, s: Sensors) -> tuple[float, float]:
+        """The decided action itself: no guard, no escape moves."""
+        return self._decide(s)
 
     def _follow(self, s: Sensors, plan: Plan) -> tuple[float, float]:
         """Towards the path's look-ahead point (narrower in narrow passages), smoothly."""
