@@ -28,6 +28,11 @@ os.environ.update(
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 for _name in ("HF_TOKEN", "HUGGING_FACE_HUB_TOKEN"):
     os.environ.pop(_name, None)
+# Read when ray is imported: a test Ray binds and advertises 127.0.0.1 only, sends no usage
+# statistics and never joins a cluster named by the environment.
+os.environ["RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"] = "0"
+os.environ["RAY_USAGE_STATS_ENABLED"] = "0"
+os.environ.pop("RAY_ADDRESS", None)
 
 # A suite started in the background (``nohup``, ``cmd &`` without job control) inherits an
 # ignored SIGINT, and so would every CLI it starts: the Ctrl-C tests need the default handler.
@@ -281,3 +286,22 @@ def _bc_checkpoint(
     for part in (policy, pre, post):
         part.save_pretrained(path)
     return path
+
+
+@pytest.fixture(scope="module")
+def ray_here() -> Iterator[None]:
+    """A Ray of this machine alone for a module's in-process runs (2 CPUs, no dashboard,
+    loopback only)."""
+    import ray
+
+    ray.init(
+        num_cpus=2,
+        include_dashboard=False,
+        object_store_memory=200 * 1024**2,  # a test's outputs are kB; leave the RAM to others
+        logging_level="WARNING",
+    )
+    try:
+        assert {n["NodeManagerAddress"] for n in ray.nodes()} == {"127.0.0.1"}
+        yield
+    finally:
+        ray.shutdown()

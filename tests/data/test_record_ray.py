@@ -2,24 +2,15 @@
 a local recording's, a crashed task is run again, kill -9 of the driver keeps every committed
 episode and ``--resume`` completes the run, and bad input is one line."""
 
-import os
-
-# Read when ray is imported: the test Ray binds and advertises 127.0.0.1 only, sends no usage
-# statistics and never joins a cluster named by the environment.
-os.environ["RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"] = "0"
-os.environ["RAY_USAGE_STATS_ENABLED"] = "0"
-os.environ.pop("RAY_ADDRESS", None)
-
-# ruff: noqa: E402 - the imports below must follow the environment block
 import contextlib
 import importlib.util
+import os
 import shutil
 import signal
 import socket
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
 from dataclasses import replace
 from importlib import resources
 from pathlib import Path
@@ -40,24 +31,6 @@ requires_ray = pytest.mark.skipif(
 UAV_RECORD = str(Path(sys.executable).parent / "uav-record")
 #: Three short seeded episodes of the reactive wanderer on the tiny floor.
 ENTRY = RecipeEntry(scene="tiny", expert="reactive", episodes=3, seed=0, time_limit_s=5)
-
-
-@pytest.fixture(scope="module")
-def ray_here() -> Iterator[None]:
-    """A Ray of this machine alone for the module's in-process runs (2 CPUs, no dashboard)."""
-    import ray
-
-    ray.init(
-        num_cpus=2,
-        include_dashboard=False,
-        object_store_memory=200 * 1024**2,
-        logging_level="WARNING",
-    )
-    try:
-        assert {n["NodeManagerAddress"] for n in ray.nodes()} == {"127.0.0.1"}
-        yield
-    finally:
-        ray.shutdown()
 
 
 def _frames(root: Path) -> dict[str, np.ndarray]:

@@ -2,26 +2,14 @@
 the local backend's byte for byte, the journal and ``--resume`` work across backends, a worker
 without a scene file fails in one line, and bad input is refused before anything is written."""
 
-import os
-
-# Read when ray is imported: the test Ray binds and advertises 127.0.0.1 only, sends no usage
-# statistics and never joins a cluster named by the environment.
-os.environ["RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"] = "0"
-os.environ["RAY_USAGE_STATS_ENABLED"] = "0"
-os.environ.pop("RAY_ADDRESS", None)
-
-# ruff: noqa: E402 - the imports below must follow the environment block
 import importlib.util
 import pickle
 import re
 import shutil
-import signal
 import socket
 import subprocess
 import sys
-import threading
-import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
 
@@ -34,6 +22,7 @@ from uav_lerobot.evaluation.pipeline import evaluate, write_outputs
 from uav_lerobot.evaluation.ray_backend import execute_on_ray
 from uav_lerobot.evaluation.report import EPISODES_CSV, RESULTS_CSV, RESULTS_MD
 from uav_lerobot.ray_cluster import RayBackendError
+from uav_lerobot.testing.cli import interrupt_when_running
 
 requires_ray = pytest.mark.skipif(
     importlib.util.find_spec("ray") is None,
@@ -42,24 +31,6 @@ requires_ray = pytest.mark.skipif(
 CLI = [sys.executable, "-m", "uav_lerobot.evaluation.cli"]
 #: Two policies x two starts of the tiny scene, 20 s episodes: a few seconds of flight.
 FLAGS = ["--policy=random,frontier", "--scene=tiny", "--starts=2", "--time-limit-s=20"]
-
-
-@pytest.fixture(scope="module")
-def ray_here() -> Iterator[None]:
-    """A Ray of this machine alone for the module's in-process runs (2 CPUs, no dashboard)."""
-    import ray
-
-    ray.init(
-        num_cpus=2,
-        include_dashboard=False,
-        object_store_memory=200 * 1024**2,  # a test's outputs are kB; leave the RAM to others
-        logging_level="WARNING",
-    )
-    try:
-        assert {n["NodeManagerAddress"] for n in ray.nodes()} == {"127.0.0.1"}
-        yield
-    finally:
-        ray.shutdown()
 
 
 def _config(output_dir: Path, **kwargs: object) -> EvalConfig:
@@ -190,29 +161,10 @@ def test_the_cli_starts_a_ray_of_its_own_and_writes_what_the_local_backend_write
 def test_ctrl_c_cancels_the_tasks_and_keeps_the_finished_episodes(tmp_path: Path) -> None:
     out = tmp_path / "out"
     args = ["--policy=random,frontier", "--scene=test_A", "--starts=20", "--time-limit-s=300"]
-    proc = subprocess.Popen(
-        [*CLI, *args, "--backend=ray", f"--output-dir={out}"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
+    returncode, err = interrupt_when_running(
+        [*CLI, *args, "--backend=ray", f"--output-dir={out}"], 40
     )
-    stderr = bytearray()
-
-    def read() -> None:
-        assert proc.stderr is not None
-        for chunk in iter(lambda: proc.stderr.read1(256), b""):
-            stderr.extend(chunk)
-
-    reader = threading.Thread(target=read)
-    reader.start()
-    deadline = time.monotonic() + 120
-    while not re.search(rb"[1-9]\d*/40", stderr) and time.monotonic() < deadline:
-        assert proc.poll() is None, stderr.decode(errors="replace")
-        time.sleep(0.05)
-    proc.send_signal(signal.SIGINT)
-    proc.wait(timeout=60)
-    reader.join(timeout=10)
-    err = stderr.decode(errors="replace")
-    assert proc.returncode == 130, err
+    assert returncode == 130, err
     match = re.search(r"interrupted after (\d+) of 40 episodes", err)
     assert match and "Traceback" not in err, err
     assert _journal_entries(out / JOURNAL) == int(match.group(1)) >= 1

@@ -6,11 +6,8 @@ import csv
 import json
 import pickle
 import re
-import signal
 import subprocess
 import sys
-import threading
-import time
 from pathlib import Path
 
 import cv2
@@ -21,6 +18,7 @@ from uav_lerobot.evaluation.config import EvalConfig, PolicyArgs, plan_evaluatio
 from uav_lerobot.evaluation.journal import JOURNAL
 from uav_lerobot.evaluation.pipeline import evaluate
 from uav_lerobot.experts.shield import GUARD_MARGIN, ShieldConfig
+from uav_lerobot.testing.cli import interrupt_when_running
 
 CLI = [sys.executable, "-m", "uav_lerobot.evaluation.cli"]
 POLICIES = "random,frontier,window_frontier"
@@ -164,26 +162,8 @@ def test_ctrl_c_stops_the_workers_and_keeps_finished_episodes(tmp_path):
     # 180 random episodes (seconds each) come first, then 180 frontier ones (a minute or more
     # of sim time each): the run is far from over at the first finished episode.
     args = ["--policy=random,frontier", "--scenes=test_A,test_B,test_C", "--workers=2"]
-    proc = subprocess.Popen(
-        [*CLI, *args, f"--output-dir={out}"], stdout=subprocess.PIPE, stderr=subprocess.PIPE
-    )
-    stderr = bytearray()
-
-    def read() -> None:
-        for chunk in iter(lambda: proc.stderr.read1(256), b""):
-            stderr.extend(chunk)
-
-    reader = threading.Thread(target=read)
-    reader.start()
-    deadline = time.monotonic() + 120
-    while not re.search(rb"[1-9]\d*/360", stderr) and time.monotonic() < deadline:
-        assert proc.poll() is None, stderr.decode(errors="replace")
-        time.sleep(0.05)
-    proc.send_signal(signal.SIGINT)
-    proc.wait(timeout=60)
-    reader.join(timeout=10)
-    err = stderr.decode(errors="replace")
-    assert proc.returncode == 130, err
+    returncode, err = interrupt_when_running([*CLI, *args, f"--output-dir={out}"], 360)
+    assert returncode == 130, err
     match = re.search(r"interrupted after (\d+) of 360 episodes", err)
     assert match and "Traceback" not in err, err
     results = json.loads((out / "results.json").read_text())
