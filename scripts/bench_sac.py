@@ -43,9 +43,8 @@ import torch
 from uav_lerobot.envs.vector import BatchedVectorEnv
 from uav_lerobot.rl.buffer import ReplayBuffer
 from uav_lerobot.rl.config import FinetuneConfig, resolve_device
-from uav_lerobot.rl.finetune import _canonical
 from uav_lerobot.rl.frozen import encode_features, feature_batch, feature_space
-from uav_lerobot.rl.policy import PolicyBundle, act, new_policy
+from uav_lerobot.rl.policy import PolicyBundle, act, encode_transitions, new_policy
 from uav_lerobot.rl.sac import SACHyperparameters, SACUpdater
 
 SCENE = "train_1"
@@ -108,7 +107,7 @@ class TimedLearner:
         features), SAC step."""
         if not self.frozen:
             batch = buffer.sample(batch_size, self.rng, self.device)
-            self.updater.update(_canonical(self.bundle, batch))
+            self.updater.update(encode_transitions(self.bundle, batch))
             return
         if self.features is None:  # what a frozen-encoder run stores, once
             space = feature_space(self.bundle)

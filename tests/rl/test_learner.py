@@ -4,6 +4,7 @@ the updates on a CUDA GPU (skipped where there is none)."""
 from __future__ import annotations
 
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -12,8 +13,7 @@ import torch
 from uav_lerobot.rl import cli
 from uav_lerobot.rl.buffer import ReplayBuffer
 from uav_lerobot.rl.config import resolve_device
-from uav_lerobot.rl.finetune import _canonical
-from uav_lerobot.rl.policy import new_policy
+from uav_lerobot.rl.policy import encode, encode_transitions, new_policy, velocity_statistics
 from uav_lerobot.rl.sac import SACHyperparameters, SACUpdater
 
 HAS_CUDA = torch.cuda.is_available()
@@ -78,6 +78,24 @@ def _filled_buffer(bundle, rows: int = 64) -> ReplayBuffer:
     return buffer
 
 
+@pytest.mark.parametrize(("observations", "map_pool"), [("O4", 2), ("O4", 1), ("O6", 2)])
+def test_transitions_encoded_in_one_pass_equal_two_separate_encodings(
+    observations: str, map_pool: int
+) -> None:
+    buffer = _filled_buffer(SimpleNamespace(observations=observations))
+    stats = velocity_statistics(buffer.obs, observations, 16)  # O6 normalises its velocities
+    bundle = new_policy(observations, 0.2, False, {**SMALL, "map_pool": map_pool}, stats)
+    batch = buffer.sample(16, np.random.default_rng(2))
+    encoded = encode_transitions(bundle, batch)
+    for side in ("observation", "next_observation"):
+        alone = {k: v for k, v in encode(bundle, batch[side]).items() if k.startswith("observ")}
+        assert encoded[side].keys() == alone.keys() == set(batch[side])
+        for key, value in alone.items():
+            assert torch.equal(encoded[side][key], value), (side, key)
+            assert encoded[side][key].stride() == value.stride(), (side, key)  # channels-last kept
+    assert torch.equal(encoded["action"], batch["action"])
+
+
 @pytest.mark.skipif(not HAS_CUDA, reason="needs a CUDA GPU (none on this machine)")
 def test_updates_on_a_cuda_gpu_match_the_cpu_from_a_host_buffer() -> None:
     torch.manual_seed(0)
@@ -93,7 +111,7 @@ def test_updates_on_a_cuda_gpu_match_the_cpu_from_a_host_buffer() -> None:
     for name, bundle, batch in (("cpu", cpu, buffer.batch(rows)), ("cuda", gpu, on_gpu)):
         # gamma 0: the critic's target is the reward, free of the action samples' RNG.
         updater = SACUpdater(bundle.policy, SACHyperparameters(3e-4, 3e-4, 3e-4, gamma=0.0))
-        losses[name] = updater.update(_canonical(bundle, batch))["critic_loss"]
+        losses[name] = updater.update(encode_transitions(bundle, batch))["critic_loss"]
     assert all(p.device.type == "cuda" for p in gpu.policy.parameters())
     assert losses["cuda"] == pytest.approx(losses["cpu"], rel=1e-3)
 
@@ -202,7 +220,7 @@ def test_the_reward_scale_scales_the_critics_target() -> None:
     torch.manual_seed(0)
     bundle = new_policy("O4", 0.2, False, SMALL)
     buffer = _filled_buffer(bundle)
-    batch = _canonical(bundle, buffer.sample(16, np.random.default_rng(0)))
+    batch = encode_transitions(bundle, buffer.sample(16, np.random.default_rng(0)))
     hp = SACHyperparameters(0.0, 0.0, 0.0, gamma=0.0, reward_scale=10.0)
     with torch.no_grad():
         _, _, q = batch_critic_loss(bundle.policy, batch, 0.0)

@@ -45,9 +45,8 @@ from uav_lerobot.rl.frozen import (
 from uav_lerobot.rl.layout import PRETRAINED, last_checkpoint
 from uav_lerobot.rl.offline import load_demonstrations
 from uav_lerobot.rl.policy import (
-    PolicyBundle,
     act,
-    encode,
+    encode_transitions,
     load_start_policy,
     new_policy,
     velocity_statistics,
@@ -147,14 +146,6 @@ def _hyperparameters(cfg: FinetuneConfig) -> SACHyperparameters:
         reward_scale=cfg.reward_scale,
         bc_weight=cfg.offline.bc_weight,
     )
-
-
-def _canonical(bundle: PolicyBundle, batch: dict[str, Any]) -> dict[str, Any]:
-    return {
-        **batch,
-        "observation": encode(bundle, batch["observation"]),
-        "next_observation": encode(bundle, batch["next_observation"]),
-    }
 
 
 def _sample(
@@ -354,7 +345,9 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
                 counters["owed_updates"] += n * cfg.updates_per_step
                 while counters["owed_updates"] >= 1.0:
                     sampled = _sample(buffer, demos, cfg, rng)
-                    batch = feature_batch(sampled) if frozen else _canonical(bundle, sampled)
+                    batch = (
+                        feature_batch(sampled) if frozen else encode_transitions(bundle, sampled)
+                    )
                     warmup = (
                         not cfg.from_scratch and counters["updates"] < cfg.critic_warmup_updates
                     )

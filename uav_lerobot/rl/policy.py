@@ -23,7 +23,11 @@ from lerobot_policy_uav.configuration_uav_bc import UAVBCConfig
 from lerobot_policy_uav.configuration_uav_sac import UAVSACConfig
 from lerobot_policy_uav.modeling_uav_bc import UAVBCPolicy
 from lerobot_policy_uav.modeling_uav_sac import UAVSACPolicy
-from lerobot_policy_uav.observations import dataset_policy_features, normalised_feature_keys
+from lerobot_policy_uav.observations import (
+    OBS_PREFIX,
+    dataset_policy_features,
+    normalised_feature_keys,
+)
 from lerobot_policy_uav.processor_uav_sac import make_uav_sac_pre_post_processors
 
 from uav_lerobot.evaluation.checkpoint import read_checkpoint_config
@@ -144,6 +148,22 @@ def env_batch(obs: Mapping[str, np.ndarray], device: str = "cpu") -> dict[str, t
 def encode(bundle: PolicyBundle, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
     """The preprocessor's canonical network inputs of an env-encoded batch."""
     return bundle.preprocessor(dict(batch))
+
+
+def encode_transitions(bundle: PolicyBundle, batch: dict[str, Any]) -> dict[str, Any]:
+    """A replay batch with ``observation`` and ``next_observation`` replaced by their canonical
+    network inputs (the ``observation.*`` keys). Both go through the preprocessor in one pass (stacked along the batch, then
+    split into views): the same tensors as two calls of :func:`encode`, at half the pipeline's
+    per-call cost and with each encoding kernel run once on twice the rows."""
+    obs, next_obs = batch["observation"], batch["next_observation"]
+    rows = next(iter(obs.values())).shape[0]
+    encoded = encode(bundle, {k: torch.cat([obs[k], next_obs[k]]) for k in obs})
+    both = {k: v for k, v in encoded.items() if k.startswith(OBS_PREFIX)}
+    return {
+        **batch,
+        "observation": {k: v[:rows] for k, v in both.items()},
+        "next_observation": {k: v[rows:] for k, v in both.items()},
+    }
 
 
 @torch.no_grad()

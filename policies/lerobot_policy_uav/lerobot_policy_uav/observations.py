@@ -214,12 +214,12 @@ def _block_fractions(ids: Tensor, num_classes: int) -> Tensor:
     c = num_classes
     if not (ids.dtype == torch.uint8 and c**4 <= 256):
         ids = ids.long()
-    code = (
-        ids[:, 0::2, 0::2]
-        + c * ids[:, 0::2, 1::2]
-        + c * c * ids[:, 1::2, 0::2]
-        + c * c * c * ids[:, 1::2, 1::2]
-    )
+    b, h, w = ids.shape
+    # Pairs of rows first, then pairs of columns: each step reads contiguous rows (about 3x
+    # faster than four strided 2x2 slices).
+    rows = ids.reshape(b, h // 2, 2, w)
+    row_pairs = rows[:, :, 0].add(rows[:, :, 1], alpha=c * c).view(b, h // 2, w // 2, 2)
+    code = row_pairs[..., 0].add(row_pairs[..., 1], alpha=c)
     table = _block_fraction_table(c, str(ids.device))
     return torch.nn.functional.embedding(code.long(), table).movedim(-1, 1)
 
