@@ -225,6 +225,8 @@ def test_bad_invocations_are_refused_with_a_reason(tmp_path: Path, capsys) -> No
     assert "--offline.bc_weight needs demonstrations" in capsys.readouterr().err
     assert cli.main(["--from-scratch=true", "--offline.bc_weight=-1"]) == 2
     assert "must be >= 0" in capsys.readouterr().err
+    assert cli.main(["--from-scratch=true", "--offline.bc_decay_updates=-1"]) == 2
+    assert "--offline.bc_decay_updates must be >= 0, got -1" in capsys.readouterr().err
     assert cli.main(["--from-scratch=true", "--shield.margin=-0.1"]) == 2
     assert "--shield.margin must be >= 0" in capsys.readouterr().err
     assert cli.main(["--from-scratch=true", "--shield.margin=0.1", "--shield.turn_steps=-1"]) == 2
@@ -385,3 +387,18 @@ def test_the_best_periodic_evaluation_keeps_its_policy(
     # A resumed run that goes on from before the best drops it with the later CSV rows.
     ckpt.drop_best_after(out, 399)
     assert not best.exists()
+
+
+def test_the_bc_anchor_falls_linearly_to_zero_over_its_decay_and_stays_there() -> None:
+    from uav_lerobot.rl.config import FinetuneConfig, OfflineSection
+
+    held = FinetuneConfig(
+        from_scratch=True, offline=OfflineSection(repo_id="local/x", bc_weight=2.0)
+    )
+    assert [held.bc_weight_at(u) for u in (0, 10**6)] == [2.0, 2.0]
+    decaying = FinetuneConfig(
+        from_scratch=True,
+        offline=OfflineSection(repo_id="local/x", bc_weight=2.0, bc_decay_updates=100),
+    )
+    weights = [decaying.bc_weight_at(u) for u in (0, 25, 50, 100, 150)]
+    assert weights == pytest.approx([2.0, 1.5, 1.0, 0.0, 0.0])

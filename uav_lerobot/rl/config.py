@@ -114,6 +114,9 @@ class OfflineSection:
     # error of its deterministic action; 0: pure SAC). Holds a BC actor near the expert while
     # the critic is young.
     bc_weight: float = 0.0
+    # Updates over which that weight falls linearly to 0, so the anchor lets go as the critic
+    # grows up (0: it stays at --offline.bc_weight).
+    bc_decay_updates: int = 0
 
 
 @dataclass
@@ -310,6 +313,10 @@ class FinetuneConfig:
             raise ValueError(f"--offline.bc_weight must be >= 0, got {self.offline.bc_weight}")
         if self.offline.bc_weight > 0 and not self.offline.repo_id:
             raise ValueError("--offline.bc_weight needs demonstrations: give --offline.repo_id")
+        if self.offline.bc_decay_updates < 0:
+            raise ValueError(
+                f"--offline.bc_decay_updates must be >= 0, got {self.offline.bc_decay_updates}"
+            )
         if not 0.0 < self.tau <= 1.0 or not 0.0 <= self.gamma < 1.0:
             raise ValueError("--tau must be in (0, 1] and --gamma in [0, 1)")
 
@@ -319,6 +326,14 @@ class FinetuneConfig:
         if self.lr is not None:
             return self.lr
         return SCRATCH_LR if self.from_scratch else FINETUNE_LR
+
+    def bc_weight_at(self, updates: int) -> float:
+        """The BC anchor's weight after ``updates`` updates: ``--offline.bc_weight``, falling
+        linearly to 0 over ``--offline.bc_decay_updates`` when that is set."""
+        decay = self.offline.bc_decay_updates
+        if decay <= 0:
+            return self.offline.bc_weight
+        return self.offline.bc_weight * max(0.0, 1.0 - updates / decay)
 
     @property
     def critic_layer_norm(self) -> bool:

@@ -351,6 +351,7 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
                     warmup = (
                         not cfg.from_scratch and counters["updates"] < cfg.critic_warmup_updates
                     )
+                    updater.hp.bc_weight = cfg.bc_weight_at(counters["updates"])
                     stats.add_update(updater.update(batch, update_actor=not warmup))
                     counters["updates"] += 1
                     counters["owed_updates"] -= 1.0

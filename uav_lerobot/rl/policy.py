@@ -23,11 +23,7 @@ from lerobot_policy_uav.configuration_uav_bc import UAVBCConfig
 from lerobot_policy_uav.configuration_uav_sac import UAVSACConfig
 from lerobot_policy_uav.modeling_uav_bc import UAVBCPolicy
 from lerobot_policy_uav.modeling_uav_sac import UAVSACPolicy
-from lerobot_policy_uav.observations import (
-    OBS_PREFIX,
-    dataset_policy_features,
-    normalised_feature_keys,
-)
+from lerobot_policy_uav.observations import dataset_policy_features, normalised_feature_keys
 from lerobot_policy_uav.processor_uav_sac import make_uav_sac_pre_post_processors
 
 from uav_lerobot.evaluation.checkpoint import read_checkpoint_config
@@ -152,9 +148,10 @@ def encode(bundle: PolicyBundle, batch: dict[str, torch.Tensor]) -> dict[str, to
 
 def encode_transitions(bundle: PolicyBundle, batch: dict[str, Any]) -> dict[str, Any]:
     """A replay batch with ``observation`` and ``next_observation`` replaced by their canonical
-    network inputs (the ``observation.*`` keys). Both go through the preprocessor in one pass (stacked along the batch, then
-    split into views): the same tensors as two calls of :func:`encode`, at half the pipeline's
-    per-call cost and with each encoding kernel run once on twice the rows."""
+    network inputs (the ``observation.*`` keys). Both go through the preprocessor in one pass
+    (stacked along the batch, then split into views): the same tensors as two calls of
+    :func:`encode`, at half the pipeline's per-call cost, each encoding kernel run once on
+    twice the rows."""
     obs, next_obs = batch["observation"], batch["next_observation"]
     rows = next(iter(obs.values())).shape[0]
     encoded = encode(bundle, {k: torch.cat([obs[k], next_obs[k]]) for k in obs})
