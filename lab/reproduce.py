@@ -25,23 +25,28 @@ Every step is the real CLI a user would type (printed before it runs). ``stage_t
 records each stage's wall time, summed over the invocations that ran it (a stopped one
 included). ``--preset=quick`` runs the same stages on the tiny scene in a
 few minutes (what the test runs).
+
+Every step is a :class:`~lab.jobs.Job`. With ``--backend=ray`` the independent steps of a stage
+(the ablation's trainings, then its evaluations; SAC and BC+SAC; the shielded evaluations) are
+submitted together, one Ray task each, and wait for one another before the next step; the
+stages stay in order, and the outputs are the local backend's (docs/scale_out.md).
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
-import os
 import shutil
 import signal
-import subprocess
 import sys
 import time
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import yaml
 
+from lab.jobs import Job, driver_flags, on_backend, run_jobs
 from lab.shield_sweep import (
     VALIDATION_SCENES,
     ShieldSetting,
@@ -52,6 +57,7 @@ from lab.shield_sweep import (
 from uav_lerobot.data.features import DEPTH_KEY, SEMANTIC_KEY
 from uav_lerobot.data.provenance import read_sidecar
 from uav_lerobot.evaluation.journal import resume_flags
+from uav_lerobot.ray_cluster import RayArgs, RayBackendError, check_backend
 
 #: The network the committed results were trained with (the thesis's layout: a ConvNeXt with
 #: average pooling on the full map, the 1-D inputs as they are, the critics with encoders of
@@ -87,8 +93,14 @@ class ReproduceConfig:
     # full: the thesis's protocol on test_A..C x 60 starts; laptop: the same on 10 starts per
     # scene and 100k RL env steps; quick: tiny settings for a smoke run.
     preset: str = "full"
-    # Torch threads / eval workers (2 cores here).
+    # Torch threads / eval workers (2 cores here); with --backend=ray, the CPUs an evaluation's
+    # or uav-finetune's task asks for, and of a Ray started on this machine.
     workers: int = 2
+    # Where the steps run: local (one after another) or ray (one Ray task each; a stage's
+    # independent trainings and evaluations at once, on the cluster of --ray.address; the
+    # output dir must be on a filesystem every node shares). The outputs are the same.
+    backend: str = "local"
+    ray: RayArgs = field(default_factory=RayArgs)
     # Seed of every training run (lerobot-train --seed, uav-finetune --seed), for a second
     # replicate in another --output_dir; unset: the tools' defaults (1000 and 0), which every
     # published result used. The recorded data do not depend on it.
@@ -102,6 +114,7 @@ class ReproduceConfig:
             raise ValueError(
                 f"unknown stage(s) {', '.join(sorted(unknown))}: use {', '.join(STAGES)}"
             )
+        check_backend(self.backend, self.ray)
 
     @property
     def stage_list(self) -> list[str]:
@@ -251,40 +264,6 @@ PRESETS: dict[str, Preset] = {
 }
 
 
-#: Torch threads of each tool: lerobot-train's update must not fight its DataLoader workers
-#: for the 2 cores (0.23 s vs 0.99 s per BC step under load, docs/bc_policy.md).
-TOOL_THREADS = {"lerobot-train": "1", "lerobot-eval": "1"}
-
-
-def run(cmd: Sequence[str], log: Path) -> None:
-    """Run a CLI (printed first), its output appended to ``log``; raise if it fails."""
-    threads = TOOL_THREADS.get(Path(cmd[0]).name)
-    env = {**os.environ, "OMP_NUM_THREADS": threads} if threads else None
-    prefix = f"OMP_NUM_THREADS={threads} " if threads else ""
-    shown = "$ " + prefix + " ".join(str(c) for c in cmd)
-    print(shown, flush=True)
-    log.parent.mkdir(parents=True, exist_ok=True)
-    with log.open("a") as f:
-        f.write(shown + "\n")
-        f.flush()
-        proc = subprocess.run([str(c) for c in cmd], stdout=f, stderr=subprocess.STDOUT, env=env)
-    if proc.returncode != 0:
-        tail = log.read_text()[-3000:]
-        raise RuntimeError(
-            f"{Path(cmd[0]).name} failed (exit {proc.returncode}); log {log}:\n{tail}"
-        )
-
-
-def cached(marker: Path, step: Callable[[], None]) -> bool:
-    """Run ``step`` unless ``marker`` exists, then create it; whether it ran."""
-    if marker.exists():
-        return False
-    step()
-    marker.parent.mkdir(parents=True, exist_ok=True)
-    marker.write_text(time.strftime("%Y-%m-%dT%H:%M:%S%z") + "\n")
-    return True
-
-
 class Reproduction:
     """The stages of one reproduction into ``cfg.output_dir``."""
 
@@ -295,6 +274,26 @@ class Reproduction:
         self.data_dir = self.out / "data"
         self.expert_root = self.data_dir / "expert"
         self.augmented_root = self.data_dir / "expert_aug"
+        self._batch: list[Job] | None = None
+
+    def submit(self, job: Job) -> None:
+        """Run ``job`` unless its marker exists; inside :meth:`together`, at the end of it."""
+        if self._batch is None:
+            run_jobs([job], self.cfg.backend)
+        else:
+            self._batch.append(job)
+
+    @contextlib.contextmanager
+    def together(self) -> Iterator[None]:
+        """The jobs submitted in the block are independent: run them when it ends, in that
+        order on the local backend, all at once on Ray."""
+        self._batch = []
+        try:
+            yield
+            batch = self._batch
+        finally:
+            self._batch = None
+        run_jobs(batch, self.cfg.backend)
 
     # ------------------------------------------------------------------ data
     def data(self) -> None:
@@ -313,40 +312,30 @@ class Reproduction:
             d.mkdir(parents=True, exist_ok=True)
             (d / "recipe.yaml").write_text(yaml.safe_dump(recipe, sort_keys=False))
             recipe = str(d / "recipe.yaml")
-        cached(
-            d / ".recorded",
-            lambda: run(
-                [
-                    BIN / "uav-record",
-                    f"--recipe={recipe}",
-                    f"--repo-id=local/{root.name}",
-                    f"--root={root}",
-                    "--progress=false",
-                    "--resume=true",
-                ],
-                d / "log.txt",
-            ),
-        )
+        record = [
+            BIN / "uav-record",
+            f"--recipe={recipe}",
+            f"--repo-id=local/{root.name}",
+            f"--root={root}",
+            "--progress=false",
+            "--resume=true",
+        ]
+        self.submit(Job.of(record, d / "log.txt", d / ".recorded"))
         copies = self.preset.noise_copies
         noise = ["--action-noise=0.05", f"--noise-copies={copies}"] if copies else []
-        cached(
-            d / ".augmented",
-            lambda: run(
-                [
-                    BIN / "uav-augment",
-                    f"--repo-id=local/{root.name}",
-                    f"--root={root}",
-                    f"--out-repo-id=local/{augmented_root.name}",
-                    f"--out-root={augmented_root}",
-                    "--flip=true",
-                    *noise,
-                    *augment_flags,
-                    "--progress=false",
-                    "--resume=true",
-                ],
-                d / "log.txt",
-            ),
-        )
+        augment = [
+            BIN / "uav-augment",
+            f"--repo-id=local/{root.name}",
+            f"--root={root}",
+            f"--out-repo-id=local/{augmented_root.name}",
+            f"--out-root={augmented_root}",
+            "--flip=true",
+            *noise,
+            *augment_flags,
+            "--progress=false",
+            "--resume=true",
+        ]
+        self.submit(Job.of(augment, d / "log.txt", d / ".augmented"))
 
     def trajectory_subset(self, count: int) -> list[int]:
         """Augmented-dataset episodes derived from the first ``count`` expert trajectories,
@@ -417,14 +406,12 @@ class Reproduction:
             *self.seed_flags,
         ]
         resume = [f"--config_path={last / 'train_config.json'}", "--resume=true"]
-
-        def train() -> None:
-            if not last.exists():  # cut off before its first checkpoint: start again
-                shutil.rmtree(out / "train", ignore_errors=True)
-            args = resume if last.exists() else fresh
-            run([BIN / "lerobot-train", *args, f"--steps={steps}"], out / "log.txt")
-
-        cached(out / ".trained", train)
+        marker = out / ".trained"
+        if not marker.exists() and not last.exists():  # cut off before its first checkpoint
+            shutil.rmtree(out / "train", ignore_errors=True)  # start again
+        args = resume if last.exists() else fresh
+        train = [BIN / "lerobot-train", *args, f"--steps={steps}"]
+        self.submit(Job.of(train, out / "log.txt", marker))
         return last
 
     def evaluate(self, out: Path, policy_flags: Sequence[str]) -> Path:
@@ -432,67 +419,59 @@ class Reproduction:
         that was cut off; its ``results.json``."""
         p = self.preset
         starts = [] if p.eval_starts is None else [f"--starts={p.eval_starts}"]
-        cached(
-            out / ".evaluated",
-            lambda: run(
-                [
-                    BIN / "uav-eval",
-                    *policy_flags,
-                    f"--scene={p.eval_scenes}",
-                    *starts,
-                    f"--time_limit_s={p.time_limit_s}",
-                    f"--workers={self.cfg.workers}",
-                    "--progress=false",
-                    *resume_flags(out),
-                    f"--output_dir={out}",
-                ],
-                out.parent / "log.txt",
-            ),
-        )
+        evaluate = [
+            BIN / "uav-eval",
+            *policy_flags,
+            f"--scene={p.eval_scenes}",
+            *starts,
+            f"--time_limit_s={p.time_limit_s}",
+            f"--workers={self.cfg.workers}",
+            "--progress=false",
+            *resume_flags(out),
+            f"--output_dir={out}",
+        ]
+        marker = out / ".evaluated"
+        self.submit(Job.of(evaluate, out.parent / "log.txt", marker, cpus=self.cfg.workers))
         return out / "results.json"
 
-    def bc(self, observations: str, trajectories: int) -> Path:
-        """Train (or reuse) and evaluate one BC run; its ``results.json``."""
-        model = self.train_bc(observations, trajectories)
-        return self.evaluate(
-            self.bc_run(observations, trajectories) / "eval", [f"--policy.path={model}"]
-        )
+    def bcs(self, runs: Sequence[tuple[str, int]]) -> None:
+        """Train (or reuse) the BC runs (observation set, trajectory count), then evaluate
+        them (each set of jobs together)."""
+        with self.together():
+            models = [self.train_bc(obs, n) for obs, n in runs]
+        with self.together():
+            for (obs, n), model in zip(runs, models, strict=True):
+                self.evaluate(self.bc_run(obs, n) / "eval", [f"--policy.path={model}"])
 
     def ablation(self) -> None:
         """BC per observation set on ``ablation_trajectories`` trajectories, evaluated."""
-        for obs in self.preset.observation_sets:
-            self.bc(obs, self.preset.ablation_trajectories)
+        n = self.preset.ablation_trajectories
+        self.bcs([(obs, n) for obs in self.preset.observation_sets])
 
     def trajectories(self) -> None:
         """BC (O4) per trajectory count, evaluated."""
-        for count in self.preset.trajectory_counts:
-            self.bc("O4", count)
+        self.bcs([("O4", count) for count in self.preset.trajectory_counts])
 
     # ------------------------------------------------------------------ RL
     def finetune(self, out: Path, flags: Sequence[str]) -> Path:
         """``uav-finetune`` with ``flags`` into ``out/run`` on the preset's training scenes,
         resumed if it was cut off; its last ``pretrained_model/``."""
         p = self.preset
-        cached(
-            out / ".trained",
-            lambda: run(
-                [
-                    BIN / "uav-finetune",
-                    *THESIS_NETWORK,
-                    "--policy.shared_encoder=false",
-                    *flags,
-                    f"--env.scene={p.train_scenes}",
-                    f"--updates_per_step={p.rl_updates_per_step}",
-                    f"--eval.scene={p.heldout_scene}",
-                    f"--threads={self.cfg.workers}",
-                    "--progress=false",
-                    f"--output_dir={out / 'run'}",
-                    *self.seed_flags,
-                    *(["--resume=true"] if (out / "run/checkpoints/last").exists() else []),
-                ],
-                out / "log.txt",
-            ),
-        )
+        finetune = [
+            BIN / "uav-finetune",
+            *THESIS_NETWORK,
+            "--policy.shared_encoder=false",
+            *flags,
+            f"--env.scene={p.train_scenes}",
+            f"--updates_per_step={p.rl_updates_per_step}",
+            f"--eval.scene={p.heldout_scene}",
+            f"--threads={self.cfg.workers}",
+            "--progress=false",
+            f"--output_dir={out / 'run'}",
+            *self.seed_flags,
+            *(["--resume=true"] if (out / "run/checkpoints/last").exists() else []),
+        ]
+        self.submit(Job.of(finetune, out / "log.txt", out / ".trained", cpus=self.cfg.workers))
         return out / "run/checkpoints/last/pretrained_model"
 
     def rl(self) -> None:
@@ -509,8 +488,9 @@ class Reproduction:
             f"--eval.freq={max(p.rl_steps // 10, 1)}",
         ]
         rl = self.out / "rl"
-        sac = self.finetune(rl / "sac", ["--from_scratch=true", "--observations=O4", *thesis])
-        bc_sac = self.finetune(rl / "bc_sac", [f"--policy.path={bc}", *thesis])
+        with self.together():
+            sac = self.finetune(rl / "sac", ["--from_scratch=true", "--observations=O4", *thesis])
+            bc_sac = self.finetune(rl / "bc_sac", [f"--policy.path={bc}", *thesis])
         self.evaluate(
             rl / "eval",
             [
@@ -582,33 +562,35 @@ class Reproduction:
         # The README's best result first, so that a run cut off after it has it: the shield
         # that also keeps room to turn in place, refusing the creeps that end beside a door
         # frame with no straight move left.
-        self.evaluate(out / "eval_bc_sac_turn_room", [f"--policy.path={bc_sac}", *room])
-        self.evaluate(out / "eval_bc_turn_room", [f"--policy.path={bc}", *room])
+        with self.together():
+            self.evaluate(out / "eval_bc_sac_turn_room", [f"--policy.path={bc_sac}", *room])
+            self.evaluate(out / "eval_bc_turn_room", [f"--policy.path={bc}", *room])
         # The same two through the thresholds BC+SAC scores best with on validation floors
         # (chosen on floors nothing else uses, so these test numbers are not optimistic),
         chosen = self.choose_shield(bc_sac, out / "shield_sweep").eval_flags()
-        self.evaluate(out / "eval_bc_sac_validated", [f"--policy.path={bc_sac}", *chosen])
-        self.evaluate(out / "eval_bc_validated", [f"--policy.path={bc}", *chosen])
-        # How it got there: the memoryless shield,
-        self.evaluate(out / "eval_bc_sac", [f"--policy.path={bc_sac}", *shield])
-        self.evaluate(out / "eval_bc", [f"--policy.path={bc}", *shield])
-        # the same BC+SAC policy on sampled actions (a deterministic memoryless policy that the
-        # shield holds against a wall sees the same state again and repeats itself),
-        sampled = [f"--policy.path={bc_sac}", *shield, "--sample-actions=true"]
-        self.evaluate(out / "eval_bc_sac_sampled", sampled)
-        # the shield whose escape turns go on until a straight move is accepted (memoryless, a
-        # policy that turns back into the corner sits there for good),
-        self.evaluate(out / "eval_bc_sac_turn", [f"--policy.path={bc_sac}", *turning])
-        self.evaluate(out / "eval_bc_turn", [f"--policy.path={bc}", *turning])
-        # and the one that also tries its escape when the guard leaves only a slow turn (a
-        # policy pushing into a wall with a small turn of alternating sign rocks there).
-        self.evaluate(out / "eval_bc_sac_turn_held", [f"--policy.path={bc_sac}", *held])
-        self.evaluate(out / "eval_bc_turn_held", [f"--policy.path={bc}", *held])
-        # The thesis's baseline in the same shielded envs, at equal env steps: SAC from scratch
-        # with its own defaults (lr 3e-4, random prefill), no demonstrations.
-        sac = self.finetune(
-            out / "sac", ["--from_scratch=true", "--observations=O4", *shielded_env]
-        )
+        with self.together():
+            self.evaluate(out / "eval_bc_sac_validated", [f"--policy.path={bc_sac}", *chosen])
+            self.evaluate(out / "eval_bc_validated", [f"--policy.path={bc}", *chosen])
+            # How it got there: the memoryless shield,
+            self.evaluate(out / "eval_bc_sac", [f"--policy.path={bc_sac}", *shield])
+            self.evaluate(out / "eval_bc", [f"--policy.path={bc}", *shield])
+            # the same BC+SAC policy on sampled actions (a deterministic memoryless policy that
+            # the shield holds against a wall sees the same state again and repeats itself),
+            sampled = [f"--policy.path={bc_sac}", *shield, "--sample-actions=true"]
+            self.evaluate(out / "eval_bc_sac_sampled", sampled)
+            # the shield whose escape turns go on until a straight move is accepted
+            # (memoryless, a policy that turns back into the corner sits there for good),
+            self.evaluate(out / "eval_bc_sac_turn", [f"--policy.path={bc_sac}", *turning])
+            self.evaluate(out / "eval_bc_turn", [f"--policy.path={bc}", *turning])
+            # and the one that also tries its escape when the guard leaves only a slow turn (a
+            # policy pushing into a wall with a small turn of alternating sign rocks there).
+            self.evaluate(out / "eval_bc_sac_turn_held", [f"--policy.path={bc_sac}", *held])
+            self.evaluate(out / "eval_bc_turn_held", [f"--policy.path={bc}", *held])
+            # The thesis's baseline in the same shielded envs, at equal env steps: SAC from
+            # scratch with its own defaults (lr 3e-4, random prefill), no demonstrations.
+            sac = self.finetune(
+                out / "sac", ["--from_scratch=true", "--observations=O4", *shielded_env]
+            )
         self.evaluate(out / "eval_sac", [f"--policy.path={sac}", *shield])
         from lab.report import write_learning_curves
 
@@ -655,36 +637,30 @@ class Reproduction:
         return read_best(second)
 
     def sweep(self, out: Path, flags: Sequence[str]) -> None:
-        """``lab/sweep_shield.py`` with ``flags`` into ``out`` (resumable)."""
-        cached(
-            out / ".swept",
-            lambda: run(
-                [sys.executable, SWEEP_SCRIPT, *flags, f"--output_dir={out}"],
-                out.parent / "log.txt",
-            ),
-        )
+        """``lab/sweep_shield.py`` with ``flags`` into ``out`` (resumable); run by this process,
+        a Ray driver itself on the Ray backend (its settings' tasks on this process's Ray)."""
+        sweep = [sys.executable, SWEEP_SCRIPT, *flags, *driver_flags(self.cfg.backend)]
+        job = Job.of([*sweep, f"--output_dir={out}"], out.parent / "log.txt", out / ".swept")
+        run_jobs([job])
 
     def drop_images(self, root: Path, new_root: Path) -> Path:
         """A copy of a dataset without the two full images (``lerobot-edit-dataset``), which O4
         does not read: BC and the demo mixing load only what they use. The copy's root."""
 
-        def copy() -> None:
+        marker = new_root.parent / f".{new_root.name}_copied"
+        if not marker.exists():
             shutil.rmtree(new_root, ignore_errors=True)  # a copy cut off half-way
-            names = json.dumps([DEPTH_KEY, SEMANTIC_KEY], separators=(",", ":"))
-            run(
-                [
-                    BIN / "lerobot-edit-dataset",
-                    f"--repo_id=local/{root.name}",
-                    f"--root={root}",
-                    f"--new_repo_id=local/{new_root.name}",
-                    f"--new_root={new_root}",
-                    "--operation.type=remove_feature",
-                    f"--operation.feature_names={names}",
-                ],
-                new_root.parent / "log.txt",
-            )
-
-        cached(new_root.parent / f".{new_root.name}_copied", copy)
+        names = json.dumps([DEPTH_KEY, SEMANTIC_KEY], separators=(",", ":"))
+        edit = [
+            BIN / "lerobot-edit-dataset",
+            f"--repo_id=local/{root.name}",
+            f"--root={root}",
+            f"--new_repo_id=local/{new_root.name}",
+            f"--new_root={new_root}",
+            "--operation.type=remove_feature",
+            f"--operation.feature_names={names}",
+        ]
+        self.submit(Job.of(edit, new_root.parent / "log.txt", marker))
         return new_root
 
     def _all_trajectories(self) -> int:
@@ -716,11 +692,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     times_file = repro.out / "stage_times.json"
     times = json.loads(times_file.read_text()) if times_file.exists() else {}
     # A stopped run still adds the time its stage ran: SIGTERM unwinds like an exit, which
-    # also kills the CLI running at the time (subprocess.run kills it on the way out).
+    # also stops the CLI running at the time (lab.jobs.run_command does on the way out).
     previous_handler = signal.signal(signal.SIGTERM, _exit_on_sigterm)
     try:
-        if not all(_run_stage(repro, stage, times, times_file) for stage in cfg.stage_list):
-            return 1
+        with on_backend(cfg.backend, cfg.ray, cfg.workers):
+            if not all(_run_stage(repro, stage, times, times_file) for stage in cfg.stage_list):
+                return 1
+    except RayBackendError as e:  # the cluster cannot be reached
+        print(f"reproduce: error: {e}", file=sys.stderr)
+        return 2
     finally:
         signal.signal(signal.SIGTERM, previous_handler)
     print(f"reproduce: outputs in {repro.out} (report: {repro.out / 'report'})")

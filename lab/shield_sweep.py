@@ -18,13 +18,13 @@ import csv
 import itertools
 import json
 import math
-import subprocess
 import sys
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+from lab.jobs import Job
 from lab.paired import (
     PairedComparison,
     RunSummary,
@@ -224,20 +224,12 @@ def _canonical(policy_flags: Sequence[str]) -> list[str]:
     return out
 
 
-def run_setting(run: SweepRun, setting: ShieldSetting, out: Path) -> bool:
-    """Run ``uav-eval`` for ``setting`` into ``out`` unless a complete run is there; whether it
-    ran. Its output goes to ``out/../<label>.log``; raises ``RuntimeError`` if it fails."""
+def setting_job(run: SweepRun, setting: ShieldSetting, out: Path) -> Job | None:
+    """The ``uav-eval`` job of ``setting`` into ``out`` (its log ``out/../<label>.log``, one CPU
+    per ``uav-eval`` worker), or None when a complete run is there."""
     if run.reusable(setting, out):
-        return False
-    cmd = run.command(setting, out)
-    log = out.parent / f"{setting.label}.log"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    print("$ " + " ".join(cmd), flush=True)
-    with log.open("w") as f:
-        proc = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT)
-    if proc.returncode != 0:
-        raise RuntimeError(f"uav-eval failed (exit {proc.returncode}): see {log}")
-    return True
+        return None
+    return Job.of(run.command(setting, out), out.parent / f"{setting.label}.log", cpus=run.workers)
 
 
 @dataclass(frozen=True)

@@ -1,5 +1,6 @@
-"""The Ray cluster of ``--backend=ray`` (``uav-eval``, ``uav-record``): its flags, their checks,
-joining it or starting a Ray of this machine alone (loopback only), and one-line errors.
+"""The Ray cluster of ``--backend=ray`` (``uav-eval``, ``uav-record``, the lab's jobs): its flags,
+their checks, joining it or starting a Ray of this machine alone (loopback only), and one-line
+errors.
 
 Ray is imported only inside the functions that need it, and only when that backend is used
 (``pip install 'uav-lerobot[ray]'``); see docs/scale_out.md.
@@ -23,7 +24,7 @@ BACKENDS = ("local", "ray")
 
 @dataclass
 class RayArgs:
-    """Where ``--backend=ray`` runs the episodes (docs/scale_out.md)."""
+    """Where ``--backend=ray`` runs its tasks (docs/scale_out.md)."""
 
     # The Ray cluster to join: auto (the one this machine is part of, started by `ray start` or
     # `ray up`) or HOST:PORT of its head node (the GCS port, 6379 by default). Unset:

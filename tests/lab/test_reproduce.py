@@ -7,13 +7,13 @@ import signal
 import subprocess
 import sys
 import time
-from collections.abc import Sequence
 from dataclasses import asdict, replace
 from pathlib import Path
 
 import pytest
 
-from lab import reproduce
+from lab import jobs, reproduce
+from lab.jobs import Job
 from lab.reproduce import PRESETS, ReproduceConfig, Reproduction, main
 from lab.shield_sweep import (
     GRID_FLAGS,
@@ -29,12 +29,12 @@ from uav_lerobot.evaluation.journal import JOURNAL
 @pytest.fixture
 def commands(monkeypatch: pytest.MonkeyPatch) -> list[list[str]]:
     """Every CLI the reproduction would run, recorded (not run) by a stand-in for
-    ``reproduce.run``; a shield sweep chooses the last setting of its grid, writing its
+    ``lab.jobs.run_command``; a shield sweep chooses the last setting of its grid, writing its
     ``best.json`` and a run folder as the real one does."""
     recorded: list[list[str]] = []
 
-    def fake(cmd: Sequence[object], log: Path) -> None:
-        args = [str(c) for c in cmd]
+    def fake(job: Job) -> None:
+        args = list(job.cmd)
         recorded.append(args)
         if len(args) > 1 and Path(args[1]).name == "sweep_shield.py":
             flags = dict(a.removeprefix("--").split("=", 1) for a in args[2:])
@@ -44,7 +44,7 @@ def commands(monkeypatch: pytest.MonkeyPatch) -> list[list[str]]:
             (out / chosen.label / "results.json").write_text("{}")
             (out / "best.json").write_text(json.dumps({"setting": asdict(chosen)}))
 
-    monkeypatch.setattr(reproduce, "run", fake)
+    monkeypatch.setattr(jobs, "run_command", fake)
     return recorded
 
 
