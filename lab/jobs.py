@@ -5,9 +5,10 @@ the jobs whose marker exists (so an interrupted list goes on where it stopped), 
 and writes each one's marker when it succeeds: on the local backend one after another in this
 process's order, on Ray (this process connected by :func:`on_backend`) all submitted at once,
 each a task asking for ``Job.cpus`` CPUs. A job that fails ends the run with one line naming
-its log; Ctrl-C stops the running commands (SIGTERM to each one's process group, then SIGKILL)
-and cancels the tasks not yet started. Ray does not run a lost job again: its command was made
-for the outputs as they were when it was submitted, so the same driver command goes on instead.
+its log. Ctrl-C or SIGTERM stops the running commands (SIGTERM to each one's process group,
+then SIGKILL) and cancels the tasks not yet started. Ray does not run a lost job again: its
+command was made for the outputs as they were when it was submitted, so the same driver
+command goes on instead.
 
 On a cluster the commands write their outputs, logs and markers on the node that runs them,
 at the paths the driver gave: those must be on a filesystem every node shares at the same path
@@ -22,6 +23,7 @@ import os
 import signal
 import subprocess
 import tempfile
+import threading
 import time
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
@@ -148,14 +150,33 @@ def run_jobs(jobs: Sequence[Job], backend: str = "local") -> int:
     to. Writes each marker when its job succeeds; raises :class:`JobError` (one line) at the
     first failure, the jobs still queued or running stopped. Returns how many ran."""
     todo = [j for j in jobs if not j.done]
-    if backend == "ray":
-        _run_on_ray(todo)
-        return len(todo)
-    for j in todo:
-        print(j.shown, flush=True)
-        run_command(j)
-        _mark(j)
+    with _sigterm_unwinds():
+        if backend == "ray":
+            _run_on_ray(todo)
+            return len(todo)
+        for j in todo:
+            print(j.shown, flush=True)
+            run_command(j)
+            _mark(j)
     return len(todo)
+
+
+@contextlib.contextmanager
+def _sigterm_unwinds() -> Iterator[None]:
+    """SIGTERM raises ``SystemExit(143)`` while the block runs (in the main thread), so the
+    running commands are stopped and the Ray tasks cancelled on the way out, as on Ctrl-C."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _exit_on_sigterm)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _exit_on_sigterm(signum: int, frame: object) -> None:
+    raise SystemExit(128 + signum)
 
 
 def job_task(job: Job) -> None:
