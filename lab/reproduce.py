@@ -26,10 +26,10 @@ records each stage's wall time, summed over the invocations that ran it (a stopp
 included). ``--preset=quick`` runs the same stages on the tiny scene in a
 few minutes (what the test runs).
 
-Every step is a :class:`~lab.jobs.Job`. With ``--backend=ray`` the independent steps of a stage
-(the ablation's trainings, then its evaluations; SAC and BC+SAC; the shielded evaluations) are
-submitted together, one Ray task each, and wait for one another before the next step; the
-stages stay in order, and the outputs are the local backend's (docs/scale_out.md).
+With ``--backend=ray`` each step is a Ray task (a :class:`~lab.jobs.Job`), and a stage's
+independent steps (the ablation's trainings, then their evaluations; SAC and BC+SAC; the
+shielded evaluations) are submitted together; the next step waits for them, the stages stay in
+order, and the outputs are the local backend's (docs/scale_out.md).
 """
 
 from __future__ import annotations
