@@ -225,26 +225,27 @@ def test_checkpoints_are_found_in_training_order_and_ranked_by_the_finetune_rule
 
 @pytest.mark.slow
 @pytest.mark.usefixtures("on_ray")
-def test_select_checkpoint_evaluates_each_checkpoint_as_a_task_and_keeps_its_settings(
+def test_select_checkpoint_evaluates_each_checkpoint_left_as_a_task_and_keeps_its_settings(
     tmp_path: Path, make_bc_checkpoint, capsys: pytest.CaptureFixture[str]
 ) -> None:
     run = tmp_path / "run"
-    for steps in ("000000100", "000000200"):
-        make_bc_checkpoint("O4", run / "checkpoints" / steps / "pretrained_model")
+    out = run / "checkpoint_selection"
+    make_bc_checkpoint("O4", run / "checkpoints/000000200/pretrained_model")
+    (run / "checkpoints/000000100/pretrained_model").mkdir(parents=True)  # evaluated before:
+    (out / "100").mkdir(parents=True)
+    write_episodes_csv([_episode(0, True, 85.0, False)], out / "100" / EPISODES_CSV)
+    (out / ".100.done").write_text("")
     cli = [sys.executable, str(REPO / "lab/select_checkpoint.py"), f"--run_dir={run}"]
     cli += ["--scenes=tiny", "--time_limit_s=10", "--workers=1", "--starts=1"]
     cli += ["--backend=ray", f"--ray.address={_gcs_address()}"]
     done = subprocess.run(cli, capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
-    out = run / "checkpoint_selection"
+    assert done.stdout.count("$ ") == 1 and "checkpoints/000000200/pretrained_model" in done.stdout
+    assert (out / ".200.done").is_file()
     best = json.loads((out / "best.json").read_text())
-    assert best["env_steps"] in (100, 200) and best["checkpoint"] in done.stdout
+    assert best["env_steps"] == 100  # its one success beats the untrained checkpoint
     assert best["rule"] == "most successes, then fewest collisions, then most coverage"
     assert len((out / "selection.csv").read_text().splitlines()) == 3
-    assert sorted(p.name for p in out.glob(".*.done")) == [
-        ".100.done",
-        ".200.done",
-    ]  # a rerun reuses them
     # Other settings into the same folder are refused before anything runs (in-process).
     assert select_checkpoint.main([*cli[2:6], "--starts=2"]) == 2
     assert "(its starts differ)" in capsys.readouterr().err
