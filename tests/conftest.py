@@ -23,8 +23,8 @@ os.environ.update(
     HF_LEROBOT_HOME=os.path.join(_SESSION_DIR, "lerobot_home"),
     HF_ENDPOINT="http://127.0.0.1:9",  # discard port: nothing listens, nothing defaults to the Hub
 )
-# Idle OpenMP threads sleep instead of spinning (as uav-finetune sets it): spinning torch
-# threads and the vector env's worker processes would fight over the 2 cores.
+# Idle OpenMP threads sleep at once instead of spinning: the tests' torch threads, CLI
+# subprocesses and vector env workers share the 2 cores. (uav-finetune keeps a user's choice.)
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 for _name in ("HF_TOKEN", "HUGGING_FACE_HUB_TOKEN"):
     os.environ.pop(_name, None)

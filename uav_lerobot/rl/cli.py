@@ -8,7 +8,6 @@ again on the command line override it, e.g. a larger ``--steps``).
 from __future__ import annotations
 
 import logging
-import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -17,6 +16,7 @@ from uav_lerobot import cli_args
 from uav_lerobot.cli_args import underscore_flags
 from uav_lerobot.rl.config import FinetuneConfig
 from uav_lerobot.rl.layout import BEST, PRETRAINED, TRAIN_CONFIG, last_checkpoint
+from uav_lerobot.rl.openmp import configure_openmp_wait
 
 PROG = "uav-finetune"
 
@@ -50,10 +50,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except SystemExit as done:  # a bad flag (reported) or --help
         return int(done.code or 0)
-    # Idle OpenMP threads must sleep, not spin: they would steal the vector env worker's core
-    # (and, on a busy machine, a spinning pool makes each update ~10x slower). Set before torch
-    # loads; torch and LeRobot load only for a real run.
-    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+    # Idle OpenMP threads spin briefly, then sleep (rl/openmp.py). Set before torch loads;
+    # torch and LeRobot load only for a real run.
+    configure_openmp_wait()
     from uav_lerobot.rl.finetune import finetune
     from uav_lerobot.rl.sac import NonFiniteLossError
 
