@@ -17,17 +17,22 @@ Both sides update on the same transitions from the real env (train_1), batch 256
   features stored in the replay buffer: the MLP heads alone).
 
 The three alternate in rounds and each rate is the median over rounds, so a change of load on
-the machine meets all of them. Then it measures collection (8 envs, this process + 1 worker,
-the policy sampling actions) and projects the wall time of 1M env steps at ``uav-finetune``'s
-default update-to-data ratio: ``1M / collection rate + 1M x ratio / update rate``. ``--json=FILE``
-writes the figures for machines to read.
+the machine meets all of them. Collection (8 envs, this process + 1 worker, the policy sampling
+actions) is timed first. The projection comes from ``uav-finetune``'s loop itself: ``ours``
+takes ``--loop-steps`` env steps, each followed by the updates it owes at the default
+update-to-data ratio, and 1M env steps take ``1M / that loop's env steps/s``. For comparison it
+also prints the projection from the parts timed apart, ``1M / collection rate + 1M x ratio /
+update rate``, which leaves out how env steps and updates share the cores.
+``--json=FILE`` writes the figures for machines to read.
 """
 
 from __future__ import annotations
 
 import os
 
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # as uav-finetune runs
+from uav_lerobot.rl.openmp import openmp_wait_environment
+
+os.environ.update(openmp_wait_environment(os.environ))  # as uav-finetune, before torch
 
 import argparse
 import json
@@ -63,13 +68,33 @@ def collect(
     buffer: ReplayBuffer,
     steps: int,
     device: str,
-) -> float:
-    """Fill ``buffer`` with ``steps`` env steps (the policy's samples, or uniform random
-    actions without a policy); env steps/s."""
+) -> tuple[dict, float]:
+    """Fill ``buffer`` with ``steps`` env steps from a reset (the policy's samples, or uniform
+    random actions without a policy); the last observation and the env steps/s."""
     obs, _ = venv.reset(seed=0)
     buffer.start(obs)
+    obs, seconds, _ = fly(venv, bundle, buffer, obs, steps, device)
+    return obs, (steps // venv.num_envs) * venv.num_envs / seconds
+
+
+def fly(
+    venv: BatchedVectorEnv,
+    bundle: PolicyBundle | None,
+    buffer: ReplayBuffer,
+    obs: dict,
+    steps: int,
+    device: str,
+    learner: TimedLearner | None = None,
+    updates_per_env_step: float = 0.0,
+    batch_size: int = 256,
+) -> tuple[dict, float, int]:
+    """``steps`` env steps from ``obs`` as ``uav-finetune`` takes them: one action per env (the
+    policy's sample, or uniform random without a policy), the transitions into ``buffer``,
+    then the updates they owe ``learner`` at ``updates_per_env_step``. Returns the last
+    observation, the seconds taken and the number of updates made."""
     n = venv.num_envs
     rng = np.random.default_rng(0)
+    owed, updates = 0.0, 0
     start = time.perf_counter()
     for _ in range(steps // n):
         if bundle is None:
@@ -81,7 +106,13 @@ def collect(
         finals = {int(e): infos["final_obs"][e] for e in np.flatnonzero(done)}
         buffer.add(actions, rewards, terms, truncs, next_obs, finals)
         obs = next_obs
-    return (steps // n) * n / (time.perf_counter() - start)
+        owed += n * updates_per_env_step
+        while learner is not None and owed >= 1.0:
+            learner.update(buffer, batch_size)
+            owed -= 1.0
+            updates += 1
+    _synchronise(device)
+    return obs, time.perf_counter() - start, updates
 
 
 class TimedLearner:
@@ -163,11 +194,15 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--batch-size", type=int, default=256)
     p.add_argument("--num-envs", type=int, default=8)
     p.add_argument("--collect-steps", type=int, default=4000)
+    p.add_argument(
+        "--loop-steps", type=int, default=4000, help="env steps of the timed training loop"
+    )
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--device", default="cpu", help="torch device of the networks: cpu, cuda")
     p.add_argument("--json", dest="json_path", default=None, help="write the figures here")
     args = p.parse_args(argv)
-    for name in ("rounds", "updates", "batch_size", "num_envs", "collect_steps", "threads"):
+    positive = ("rounds", "updates", "batch_size", "num_envs", "collect_steps", "loop_steps")
+    for name in (*positive, "threads"):
         if getattr(args, name) <= 0:
             _fail(f"--{name.replace('_', '-')} must be > 0, got {getattr(args, name)}")
     try:
@@ -180,27 +215,33 @@ def main(argv: list[str] | None = None) -> dict:
         f"{torch.__version__}, {args.threads} torch threads"
     )
 
+    utd = FinetuneConfig(from_scratch=True).updates_per_step
     venv = BatchedVectorEnv(args.num_envs, {"scene": SCENE, "observations": "O4"}, 1, 0.0005)
-    buffer = ReplayBuffer(args.collect_steps * 2, venv.single_observation_space, 2, args.num_envs)
+    capacity = 2 * (args.collect_steps + args.loop_steps)
+    buffer = ReplayBuffer(capacity, venv.single_observation_space, 2, args.num_envs)
     ours = TimedLearner("ours", {}, device, seed=0)
     try:
-        env_rate = collect(venv, ours.bundle, buffer, args.collect_steps, device)
+        obs, env_rate = collect(venv, ours.bundle, buffer, args.collect_steps, device)
+        print(
+            f"collection ({args.num_envs} envs, this process + 1 worker, policy sampling): "
+            f"{env_rate:.0f} env steps/s"
+        )
+        baseline = TimedLearner("baseline", BASELINE, device, seed=0)
+        frozen = TimedLearner("frozen", {}, device, seed=0, frozen=True)
+        sides = (baseline, ours, frozen)
+        for side in sides:  # warm-up: allocator, kernels
+            for _ in range(3):
+                side.update(buffer, args.batch_size)
+        for _ in range(args.rounds):
+            for side in sides:
+                side.round(buffer, args.batch_size, args.updates)
+        # uav-finetune's loop itself: env steps interleaved with the updates they owe.
+        loop_steps = (args.loop_steps // args.num_envs) * args.num_envs
+        _, loop_s, loop_updates = fly(
+            venv, ours.bundle, buffer, obs, loop_steps, device, ours, utd, args.batch_size
+        )
     finally:
         venv.close()
-    print(
-        f"collection ({args.num_envs} envs, this process + 1 worker, policy sampling): "
-        f"{env_rate:.0f} env steps/s"
-    )
-
-    baseline = TimedLearner("baseline", BASELINE, device, seed=0)
-    frozen = TimedLearner("frozen", {}, device, seed=0, frozen=True)
-    sides = (baseline, ours, frozen)
-    for side in sides:  # warm-up: allocator, kernels
-        for _ in range(3):
-            side.update(buffer, args.batch_size)
-    for _ in range(args.rounds):
-        for side in sides:
-            side.round(buffer, args.batch_size, args.updates)
     speedup = ours.rate / baseline.rate
     print(
         f"updates at batch {args.batch_size} (median of {args.rounds} rounds of "
@@ -208,17 +249,25 @@ def main(argv: list[str] | None = None) -> dict:
         f"(convnext_gap, own critic encoders) {baseline.rate:.2f}/s "
         f"({1e3 / baseline.rate:.1f} ms) = {speedup:.2f}x (target >= 10x)"
     )
-
     print(
         f"  with --policy.freeze_encoder=true (MLP heads on stored features): "
         f"{frozen.rate:.2f}/s ({1e3 / frozen.rate:.1f} ms) = {frozen.rate / baseline.rate:.1f}x"
     )
-    utd = FinetuneConfig(from_scratch=True).updates_per_step
-    hours = (1e6 / env_rate + 1e6 * utd / ours.rate) / 3600
-    fit = max((3 * 3600 - 1e6 / env_rate) * ours.rate / 1e6, 0.0)
+    loop_rate = loop_steps / loop_s
+    hours = 1e6 / loop_rate / 3600
+    # Seconds per update inside the loop, beyond what the env steps cost on their own.
+    update_s = max(loop_s - loop_steps / env_rate, 1e-9) / max(loop_updates, 1)
+    fit = max((3 * 3600 - 1e6 / env_rate) / update_s / 1e6, 0.0)
     print(
-        f"1M env steps at updates_per_step={utd:g} ({int(1e6 * utd)} updates): "
-        f"{hours:.2f} h projected (target <= 3 h); the largest ratio that fits 3 h: {fit:.3f}"
+        f"uav-finetune's loop ({loop_steps} env steps, {loop_updates} updates at "
+        f"updates_per_step={utd:g}): {loop_rate:.0f} env steps/s, {1e3 * update_s:.1f} ms per "
+        f"update in the loop; 1M env steps ({int(1e6 * utd)} updates): {hours:.2f} h projected "
+        f"(target <= 3 h); the largest ratio that fits 3 h: {fit:.3f}"
+    )
+    parts_hours = (1e6 / env_rate + 1e6 * utd / ours.rate) / 3600
+    print(
+        f"  from the parts timed apart (1M / collection rate + {int(1e6 * utd)} / update rate): "
+        f"{parts_hours:.2f} h"
     )
     figures = {
         "updates_per_s": ours.rate,
@@ -228,6 +277,8 @@ def main(argv: list[str] | None = None) -> dict:
         "updates_per_env_step": utd,
         "hours_per_1M_env_steps": hours,
         "env_steps_per_s": env_rate,
+        "loop_env_steps_per_s": loop_rate,
+        "parts_hours_per_1M_env_steps": parts_hours,
         "frozen_encoder_updates_per_s": frozen.rate,
         "device": device_name(device),
     }
