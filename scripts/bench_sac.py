@@ -201,8 +201,15 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--device", default="cpu", help="torch device of the networks: cpu, cuda")
     p.add_argument("--json", dest="json_path", default=None, help="write the figures here")
     args = p.parse_args(argv)
-    positive = ("rounds", "updates", "batch_size", "num_envs", "collect_steps", "loop_steps")
-    for name in (*positive, "threads"):
+    for name in (
+        "rounds",
+        "updates",
+        "batch_size",
+        "num_envs",
+        "collect_steps",
+        "loop_steps",
+        "threads",
+    ):
         if getattr(args, name) <= 0:
             _fail(f"--{name.replace('_', '-')} must be > 0, got {getattr(args, name)}")
     try:
