@@ -32,6 +32,7 @@ from pathlib import Path
 from uav_lerobot.ray_cluster import (
     RayArgs,
     RayBackendError,
+    cancel_unfinished,
     connected,
     node_ip,
     one_line,
@@ -210,16 +211,16 @@ def _run_on_ray(jobs: Sequence[Job]) -> None:
     try:
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1)
+            job = pending.pop(ready[0])
             try:
                 task_result(ready[0])
             except RayBackendError as e:  # the job's own one line, or a lost task's
                 raise JobError(str(e)) from None
-            _mark(pending.pop(ready[0]))
+            _mark(job)
     finally:
-        for ref in pending:
-            ray.cancel(ref)  # a running job gets KeyboardInterrupt and stops its command
-        if pending:
-            ray.wait(list(pending), num_returns=len(pending), timeout=STOP_GRACE_S + 5)
+        # A running job gets KeyboardInterrupt and stops its command.
+        if stopped := cancel_unfinished(list(pending)):
+            ray.wait(stopped, num_returns=len(stopped), timeout=STOP_GRACE_S + 5)
 
 
 @contextlib.contextmanager

@@ -14,7 +14,7 @@ import logging
 import os
 import socket
 import threading
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -176,3 +176,19 @@ def task_result(ref: Any) -> Any:
         raise RayBackendError(str(cause) if cause is not None else one_line(e)) from None
     except ray.exceptions.RayError as e:
         raise RayBackendError(f"a Ray task was lost: {one_line(e)}") from None
+
+
+def cancel_unfinished(refs: Sequence[Any], force: bool = False) -> list[Any]:
+    """Cancel the tasks of ``refs`` that have not finished; return them.
+
+    A finished task is never cancelled: Ray 2.61's driver can abort the whole process
+    (``task_manager.cc``: "Tried to complete task that was not pending") when a cancel
+    meets a task whose reply is being completed."""
+    import ray
+
+    if not refs:
+        return []
+    _, unfinished = ray.wait(list(refs), num_returns=len(refs), timeout=0)
+    for ref in unfinished:
+        ray.cancel(ref, force=force)
+    return unfinished

@@ -40,7 +40,13 @@ from uav_lerobot.data.recorder import (
     fly_episode,
 )
 from uav_lerobot.experts.shield import ShieldConfig
-from uav_lerobot.ray_cluster import EpisodeTaskError, node_ip, one_line, task_result
+from uav_lerobot.ray_cluster import (
+    EpisodeTaskError,
+    cancel_unfinished,
+    node_ip,
+    one_line,
+    task_result,
+)
 
 logger = logging.getLogger(__name__)
 
@@ -189,6 +195,5 @@ def record_entries_on_ray(
             bar.update(1)
     finally:
         bar.close()
-        for ref in pending:
-            ray.cancel(ref, force=True)
+        cancel_unfinished(list(pending), force=True)
     return outcomes

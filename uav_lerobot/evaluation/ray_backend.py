@@ -30,6 +30,7 @@ from uav_lerobot.evaluation.runner import (
 from uav_lerobot.ray_cluster import (
     EpisodeTaskError,
     RayArgs,
+    cancel_unfinished,
     connected,
     node_ip,
     one_line,
@@ -114,8 +115,7 @@ def execute_on_ray(
                 ready, pending = ray.wait(pending, num_returns=1)
             yield task_result(ready[0])
     finally:
-        for ref in pending:
-            ray.cancel(ref, force=True)
+        cancel_unfinished(pending, force=True)
 
 
 @contextlib.contextmanager
