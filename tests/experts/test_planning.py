@@ -21,13 +21,13 @@ from uav_lerobot.experts.planning import (
     Wavefront,
     clearance_map,
     descend,
-    planning_states,
     step_costs,
     unknown_directions,
     viewpoints,
     wavefront,
 )
 from uav_lerobot.mapping.cells import CellState
+from uav_lerobot.mapping.frontiers import planning_states
 from uav_lerobot.mapping.grid import GridSpec
 
 UNK, FREE, OCC = int(CellState.UNKNOWN), int(CellState.FREE), int(CellState.OCCUPIED)

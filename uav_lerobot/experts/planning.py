@@ -3,7 +3,8 @@
 Everything here works on a ``(ny, nx)`` array of :class:`~uav_lerobot.mapping.cells.CellState`
 codes at resolution ``res``:
 
-* :func:`planning_states` fills unknown pin-holes left between diverging rays;
+* :func:`~uav_lerobot.mapping.frontiers.planning_states` fills unknown pin-holes left between
+  diverging rays;
 * :func:`clearance_map` is the distance from each cell centre to the nearest blocked cell centre
   (:func:`~uav_lerobot.mapping.distance.distance_to_closed`, exact Euclidean); the expert
   blocks every cell that is not FREE, so unseen wall corners count as walls;
@@ -32,7 +33,6 @@ from uav_lerobot.mapping.distance import distance_to_closed
 _UNKNOWN, _FREE, _OCCUPIED = int(CellState.UNKNOWN), int(CellState.FREE), int(CellState.OCCUPIED)
 _CROSS = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
 _DIAG = np.array([[1, 0, 1], [0, 1, 0], [1, 0, 1]], dtype=np.uint8)
-_RECT = np.ones((3, 3), dtype=np.uint8)
 _SQRT2 = math.sqrt(2.0)
 #: 8-neighbour offsets (dy, dx) and their lengths in cells.
 NEIGHBOURS: tuple[tuple[int, int, float], ...] = tuple(
@@ -71,21 +71,6 @@ class CostProfile:
             raise ValueError("need 0 < min_clearance < comfort_clearance")
         if self.speed <= 0 or self.hug_span <= 0:
             raise ValueError("speed and hug_span must be > 0")
-
-
-def planning_states(states: np.ndarray) -> np.ndarray:
-    """A copy of ``states`` where UNKNOWN pin-holes inside free space read FREE.
-
-    A hole is an UNKNOWN cell that the morphological closing (3x3) of the FREE cells covers: the
-    gaps far rays leave between them, never the inside of a wall (its faces are OCCUPIED).
-    """
-    free = (states == _FREE).view(np.uint8)
-    closed = cv2.erode(
-        cv2.dilate(free, _RECT), _RECT, borderType=cv2.BORDER_CONSTANT, borderValue=0
-    )
-    out = states.copy()
-    out[(closed.view(bool)) & (states == _UNKNOWN)] = _FREE
-    return out
 
 
 def clearance_map(blocked: np.ndarray, resolution: float) -> np.ndarray:

@@ -34,13 +34,12 @@ from uav_lerobot.experts.planning import (
     cells_to_world,
     clearance_map,
     descend,
-    planning_states,
     step_costs,
     unknown_directions,
     viewpoints,
 )
 from uav_lerobot.mapping.cells import CellState
-from uav_lerobot.mapping.frontiers import frontier_mask
+from uav_lerobot.mapping.frontiers import frontier_mask, planning_states
 from uav_lerobot.mapping.grid import GridSpec
 
 _FREE, _UNKNOWN = int(CellState.FREE), int(CellState.UNKNOWN)

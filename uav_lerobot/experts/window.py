@@ -44,7 +44,6 @@ from uav_lerobot.experts.planning import (
     CostProfile,
     clearance_map,
     descend,
-    planning_states,
     step_costs,
     unknown_directions,
     viewpoints,
@@ -52,6 +51,7 @@ from uav_lerobot.experts.planning import (
 )
 from uav_lerobot.experts.shield import GUARD_MARGIN, FootprintShield, ShieldConfig
 from uav_lerobot.mapping.cells import CellState, MapClass
+from uav_lerobot.mapping.frontiers import planning_states
 
 if TYPE_CHECKING:
     from uav_lerobot.envs.explore_env import ExploreEnv

@@ -1,6 +1,7 @@
 """Frontiers of the world grid: FREE cells next to UNKNOWN ones, grouped into clusters.
 
-Used by the frontier-exploration expert to pick where to fly next.
+Used by the frontier-exploration expert to pick where to fly next, and by the frontier guide
+observation (:mod:`uav_lerobot.mapping.frontier_guide`).
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ from uav_lerobot.mapping.cells import CellState
 from uav_lerobot.mapping.grid import GridSpec
 
 _CROSS = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
+_RECT = np.ones((3, 3), dtype=np.uint8)
+_UNKNOWN, _FREE = int(CellState.UNKNOWN), int(CellState.FREE)
 
 
 @dataclass(frozen=True, eq=False)
@@ -27,6 +30,21 @@ class FrontierCluster:
     def size(self) -> int:
         """Number of cells."""
         return int(self.cells.shape[0])
+
+
+def planning_states(states: np.ndarray) -> np.ndarray:
+    """A copy of ``states`` where UNKNOWN pin-holes inside free space read FREE.
+
+    A hole is an UNKNOWN cell that the morphological closing (3x3) of the FREE cells covers: the
+    gaps far rays leave between them, never the inside of a wall (its faces are OCCUPIED).
+    """
+    free = (states == _FREE).view(np.uint8)
+    closed = cv2.erode(
+        cv2.dilate(free, _RECT), _RECT, borderType=cv2.BORDER_CONSTANT, borderValue=0
+    )
+    out = states.copy()
+    out[(closed.view(bool)) & (states == _UNKNOWN)] = _FREE
+    return out
 
 
 def frontier_mask(states: np.ndarray) -> np.ndarray:
