@@ -51,6 +51,7 @@ def _frames(batch: tuple[int, ...] = ()) -> st.SearchStrategy[dict[str, np.ndarr
             "semantic_line": arr((64,), np.uint8, _IDS),
             "linear_velocity": arr((3,), np.float32, _FLOAT),
             "angular_velocity": arr((3,), np.float32, _FLOAT),
+            "frontier_guide": arr((3,), np.float32, _FLOAT),
             "pose": arr((4,), np.float32, _FLOAT),
             "action": arr((2,), np.float32, _FLOAT),
             "reward": arr((1,), np.float32, _FLOAT),
@@ -84,6 +85,7 @@ def test_flip_mirrors_columns_and_negates_the_lateral_components(f: dict) -> Non
     signs = {
         "linear_velocity": [1, -1, 1],  # vx, vy, vz
         "angular_velocity": [-1, 1, -1],  # wx, wy, wz: a pseudovector
+        "frontier_guide": [1, -1, 1],  # cos and sin of its bearing, distance
         "pose": [1, -1, 1, -1],  # x, y, z, yaw
         "action": [1, -1],  # forward, yaw rate
     }

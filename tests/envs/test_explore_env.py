@@ -14,6 +14,7 @@ from uav_lerobot.envs import ENV_ID, OBSERVATION_SETS
 from uav_lerobot.envs.explore_env import ExploreEnv
 from uav_lerobot.envs.observations import ALL_KEYS, resolve_observation_keys
 from uav_lerobot.envs.rewards import RewardWeights
+from uav_lerobot.mapping.frontier_guide import FrontierGuide
 
 
 @pytest.mark.parametrize("controller", ["ideal", "quadrotor"])
@@ -42,6 +43,7 @@ def test_observation_sets_wire_the_thesis_keys() -> None:
         "linear_velocity",
         "angular_velocity",
     }
+    assert OBSERVATION_SETS["O7"] == (*OBSERVATION_SETS["O4"], "frontier_guide")
     for name, keys in OBSERVATION_SETS.items():
         env = ExploreEnv(scene="tiny", observations=name)
         obs, _ = env.reset(seed=0)
@@ -53,7 +55,7 @@ def test_observation_key_list_and_errors() -> None:
     assert resolve_observation_keys("all") == ALL_KEYS
     assert resolve_observation_keys(["depth", "occupancy"]) == ("depth", "occupancy")
     with pytest.raises(ValueError, match="unknown observation set"):
-        resolve_observation_keys("O7")
+        resolve_observation_keys("O8")
     with pytest.raises(ValueError, match="unknown observation keys"):
         resolve_observation_keys(["depth", "rgb"])
     with pytest.raises(ValueError, match="controller"):
@@ -232,3 +234,14 @@ def test_depth_noise_is_off_by_default_and_bounded_when_on() -> None:
     diff = b["depth_line"] - a["depth_line"]
     assert np.abs(diff).max() > 0 and 0.02 < diff.std() < 0.08
     assert b["depth_line"].min() >= 0 and b["depth_line"].max() <= 4.0
+
+
+def test_the_frontier_guide_is_read_off_the_drones_own_grid() -> None:
+    env = ExploreEnv(scene="tiny", observations="O7", seed=2)
+    obs, info = env.reset(seed=2)
+    for _ in range(6):
+        x, y, _, yaw = info["pose"]
+        guide = FrontierGuide(env.runtime.grid.spec)(env.runtime.grid.states, x, y, yaw)
+        np.testing.assert_allclose(obs["frontier_guide"], guide, atol=1e-5)
+        assert obs["frontier_guide"][2] < 1.0  # the first scans leave frontiers in reach
+        obs, _, _, _, info = env.step(np.array([0.3, 0.5], np.float32))

@@ -30,6 +30,7 @@ ENV_SHAPES = {
     "observation.images.semantic": (2, 48, 64),
     "observation.linear_velocity": (2, 3),
     "observation.angular_velocity": (2, 3),
+    "observation.frontier_guide": (2, 3),
 }
 
 
@@ -106,7 +107,7 @@ def test_cli_parses_spawn(arg: str, spawn: int | str) -> None:
         ({"spawn": "random"}, "spawn"),
         ({"spawn": -1}, "start index"),
         ({"controller": "rocket"}, "controller"),
-        ({"observations": "O7"}, "observation set"),
+        ({"observations": "O8"}, "observation set"),
         ({"fps": 30}, "fps"),
         ({"time_limit_s": 0.0}, "time_limit_s"),
         ({"render_mode": "human"}, "render_mode"),

@@ -25,6 +25,7 @@ from lerobot_policy_uav.processor_uav_bc import (
 OCC, SEM = "observation.occupancy", "observation.images.semantic"
 DLINE, SLINE = "observation.depth_line", "observation.semantic_line"
 VELS = ("observation.linear_velocity", "observation.angular_velocity")
+GUIDE = "observation.frontier_guide"
 
 EXPECTED = {
     # set: (input feature keys, encoder image input channels, encoder output width)
@@ -34,6 +35,7 @@ EXPECTED = {
     "O4": ({OCC, DLINE, SLINE}, {OCC: 4}, 128 + 64 + 6 * 64),
     "O5": ({OCC, DLINE, SEM, *VELS}, {OCC: 4, SEM: 6}, 2 * 128 + 64 + 6),
     "O6": ({OCC, DLINE, SLINE, *VELS}, {OCC: 4}, 128 + 64 + 6 * 64 + 6),
+    "O7": ({OCC, DLINE, SLINE, GUIDE}, {OCC: 4}, 128 + 64 + 6 * 64 + 3),
 }
 SETS = tuple(EXPECTED)
 
@@ -66,7 +68,7 @@ def test_each_set_wires_exactly_its_inputs(
             SEM: torch.zeros(2, 48, 64),
             DLINE: torch.ones(2, 64),
             SLINE: torch.zeros(2, 64),
-            **{k: torch.zeros(2, 3) for k in VELS},
+            **{k: torch.zeros(2, 3) for k in (*VELS, GUIDE)},
         },
         observations,
         depth_max_m=4.0,
@@ -171,6 +173,17 @@ def test_velocities_are_standardised_and_the_rest_is_not(env_frames, make_config
     mean, std = (torch.as_tensor(stats[key][s], dtype=torch.float32) for s in ("mean", "std"))
     torch.testing.assert_close(out[key], (raw[key] - mean) / (std + config.velocity_std_eps))
     assert torch.equal(out[DLINE], raw[DLINE] / 4.0)
+
+
+def test_the_frontier_guide_reaches_the_network_as_the_env_gives_it(
+    env_frames, make_config
+) -> None:
+    config = make_config("O7")
+    config.validate_features()
+    pre, _ = make_uav_bc_pre_post_processors(config, env_frames.dataset.meta.stats)
+    raw = _env_batch(env_frames, [1, 4])
+    assert torch.equal(pre(raw)[GUIDE], raw[GUIDE])
+    assert raw[GUIDE].abs().max() <= 1.0
 
 
 @pytest.mark.parametrize(

@@ -33,6 +33,7 @@ from uav_lerobot.envs.observations import (
     ANGULAR_VELOCITY,
     DEPTH,
     DEPTH_LINE,
+    FRONTIER_GUIDE,
     LINEAR_VELOCITY,
     OCCUPANCY,
     SEMANTIC,
@@ -42,10 +43,12 @@ from uav_lerobot.envs.observations import (
 #: Keys whose last axis runs left -> right across the drone's view (reversed by a flip).
 _LEFT_RIGHT_KEYS = (DEPTH, SEMANTIC, OCCUPANCY, DEPTH_LINE, SEMANTIC_LINE)
 #: Sign of each component under the mirror y -> -y (linear: vx, vy, vz; angular, a pseudovector:
-#: wx, wy, wz; pose: x, y, z, yaw; action: forward, yaw rate).
+#: wx, wy, wz; frontier guide: cos, sin of its bearing, distance; pose: x, y, z, yaw; action:
+#: forward, yaw rate).
 _SIGNS: dict[str, tuple[float, ...]] = {
     LINEAR_VELOCITY: (1.0, -1.0, 1.0),
     ANGULAR_VELOCITY: (-1.0, 1.0, -1.0),
+    FRONTIER_GUIDE: (1.0, -1.0, 1.0),
     "pose": (1.0, -1.0, 1.0, -1.0),
     "action": (1.0, -1.0),
 }
@@ -65,9 +68,10 @@ def flip_frame(frame: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
     """Mirror one env-style frame left-right about the drone's forward axis.
 
     Images, lines and the occupancy map have their last axis (columns, left to right)
-    reversed; the yaw rate, the lateral velocity ``vy``, the roll and yaw rates ``wx``/``wz``
-    and the pose's ``y`` and ``yaw`` are negated (the pose is then the pose in the mirrored
-    scene, see :func:`uav_lerobot.scenes.transforms.mirror_floor_plan`). Every other key
+    reversed; the yaw rate, the lateral velocity ``vy``, the roll and yaw rates ``wx``/``wz``,
+    the sine of the frontier guide's bearing and the pose's ``y`` and ``yaw`` are negated (the
+    pose is then the pose in the mirrored scene, see
+    :func:`uav_lerobot.scenes.transforms.mirror_floor_plan`). Every other key
     (reward, done, success, coverage...) is copied unchanged. Leading batch axes are allowed.
     Flipping twice gives the frame back.
     """

@@ -24,6 +24,7 @@ from uav_lerobot.envs.observations import (
     ANGULAR_VELOCITY,
     DEPTH,
     DEPTH_LINE,
+    FRONTIER_GUIDE,
     LINEAR_VELOCITY,
     MAP_SIZE,
     OCCUPANCY,
@@ -41,6 +42,7 @@ DEPTH_LINE_KEY = "observation.depth_line"
 SEMANTIC_LINE_KEY = "observation.semantic_line"
 LINEAR_VELOCITY_KEY = "observation.linear_velocity"
 ANGULAR_VELOCITY_KEY = "observation.angular_velocity"
+FRONTIER_GUIDE_KEY = "observation.frontier_guide"
 POSE_KEY = "observation.pose"
 ACTION_KEY = "action"
 REWARD_KEY = "next.reward"
@@ -58,6 +60,7 @@ OBSERVATION_FEATURES: dict[str, str] = {
     SEMANTIC: SEMANTIC_KEY,
     LINEAR_VELOCITY: LINEAR_VELOCITY_KEY,
     ANGULAR_VELOCITY: ANGULAR_VELOCITY_KEY,
+    FRONTIER_GUIDE: FRONTIER_GUIDE_KEY,
 }
 
 # The storage palettes are part of the on-disk format: never change them (old datasets would
@@ -108,6 +111,7 @@ def dataset_features() -> dict[str, dict[str, Any]]:
         SEMANTIC_LINE_KEY: _vector("uint8", _RAYS),
         LINEAR_VELOCITY_KEY: _vector("float32", ["vx", "vy", "vz"]),
         ANGULAR_VELOCITY_KEY: _vector("float32", ["wx", "wy", "wz"]),
+        FRONTIER_GUIDE_KEY: _vector("float32", ["cos_bearing", "sin_bearing", "distance"]),
         POSE_KEY: _vector("float32", ["x", "y", "z", "yaw"]),
         ACTION_KEY: _vector("float32", ["forward", "yaw_rate"]),
         REWARD_KEY: _vector("float32", ["reward"]),
@@ -195,6 +199,7 @@ def frame_from_step(
         SEMANTIC_LINE_KEY: np.asarray(obs[SEMANTIC_LINE], dtype=np.uint8),
         LINEAR_VELOCITY_KEY: np.asarray(obs[LINEAR_VELOCITY], dtype=np.float32),
         ANGULAR_VELOCITY_KEY: np.asarray(obs[ANGULAR_VELOCITY], dtype=np.float32),
+        FRONTIER_GUIDE_KEY: np.asarray(obs[FRONTIER_GUIDE], dtype=np.float32),
         POSE_KEY: np.asarray(info["pose"], dtype=np.float32).reshape(4),
         ACTION_KEY: act,
         REWARD_KEY: np.array([reward], dtype=np.float32),
@@ -211,9 +216,9 @@ def decode_frame(item: Mapping[str, Any], depth_unit: str = "mm") -> dict[str, n
 
     Observations come back under the env's keys (``occupancy`` (64, 64) uint8, ``depth``
     (48, 64) float32 metres, ``semantic`` (48, 64) uint8, ``depth_line``, ``semantic_line``
-    uint8, velocities), plus ``pose``, ``action``, ``reward``, ``done``, ``truncated``,
-    ``success`` and ``coverage``. ``depth_unit`` is the unit the item's depth is in: the
-    dataset's ``depth_output_unit`` (LeRobot's default ``"mm"``; ``"m"`` for a raw frame).
+    uint8, velocities, the frontier guide), plus ``pose``, ``action``, ``reward``, ``done``,
+    ``truncated``, ``success`` and ``coverage``. ``depth_unit`` is the unit the item's depth is
+    in: the dataset's ``depth_output_unit`` (LeRobot's default ``"mm"``; ``"m"`` for a raw frame).
     Observations the item does not have (a copy made with ``lerobot-edit-dataset
     --operation.type=remove_feature``) are left out.
     """
@@ -238,6 +243,7 @@ def decode_frame(item: Mapping[str, Any], depth_unit: str = "mm") -> dict[str, n
         SEMANTIC: (SEMANTIC_KEY, lambda value: decode_class_image(value, SEMANTIC_PALETTE)),
         LINEAR_VELOCITY: (LINEAR_VELOCITY_KEY, flat(np.float32)),
         ANGULAR_VELOCITY: (ANGULAR_VELOCITY_KEY, flat(np.float32)),
+        FRONTIER_GUIDE: (FRONTIER_GUIDE_KEY, flat(np.float32)),
     }
     return {
         **{key: decode(item[name]) for key, (name, decode) in decoders.items() if name in item},

@@ -21,6 +21,7 @@ from uav_lerobot.envs.observations import (
     ANGULAR_VELOCITY,
     DEPTH,
     DEPTH_LINE,
+    FRONTIER_GUIDE,
     IMAGE_KEYS,
     LINEAR_VELOCITY,
     MAP_SIZE,
@@ -64,7 +65,7 @@ class ExploreEnv(gym.Env):
             ``gen:<family>:<seed>``, a path to a floor-plan YAML, or several of them (a list or a
             comma-separated string, where ``gen:[<family>:]<first>-<last>`` names a range of
             floors; each reset picks one uniformly at random).
-        observations: ``"O1"``..``"O6"`` (default ``"O4"``), ``"all"``, or a list of keys.
+        observations: ``"O1"``..``"O7"`` (default ``"O4"``), ``"all"``, or a list of keys.
         controller: ``"ideal"`` (kinematic, the thesis's) or ``"quadrotor"`` (dynamic).
         spawn: ``"train"`` (random room, random yaw), an evaluation start index, or ``(x, y, yaw)``.
             ``reset(options={"spawn": ...})`` overrides it for one episode.
@@ -195,6 +196,8 @@ class ExploreEnv(gym.Env):
                 obs[key] = np.asarray(rt.world.linear_velocity, np.float32)
             elif key == ANGULAR_VELOCITY:
                 obs[key] = np.asarray(rt.world.angular_velocity, np.float32)
+            elif key == FRONTIER_GUIDE:
+                obs[key] = rt.guide(rt.grid.states, x, y, yaw)
         return obs
 
     def _info(self, terms: dict[str, float] | None = None) -> dict[str, Any]:

@@ -1,4 +1,4 @@
-"""Observation keys, the thesis's observation sets O1..O6, and their gymnasium spaces.
+"""Observation keys, the thesis's observation sets O1..O6 (and O7), and their gymnasium spaces.
 
 Keys are the dataset feature keys without the ``observation.`` prefix. Class maps (occupancy,
 semantic image and line) are integer class ids; policies one-hot them in their processors.
@@ -22,6 +22,7 @@ DEPTH = "depth"
 SEMANTIC = "semantic"
 LINEAR_VELOCITY = "linear_velocity"
 ANGULAR_VELOCITY = "angular_velocity"
+FRONTIER_GUIDE = "frontier_guide"
 
 ALL_KEYS: tuple[str, ...] = (
     OCCUPANCY,
@@ -31,12 +32,14 @@ ALL_KEYS: tuple[str, ...] = (
     SEMANTIC,
     LINEAR_VELOCITY,
     ANGULAR_VELOCITY,
+    FRONTIER_GUIDE,
 )
 #: Keys that need the full 48x64 ray-cast image (the others need only the centre line).
 IMAGE_KEYS = frozenset({DEPTH, SEMANTIC})
 _VELOCITIES = (LINEAR_VELOCITY, ANGULAR_VELOCITY)
 
-#: The thesis's observation sets (section 4 / Tables 7.1-7.3).
+#: The thesis's observation sets (section 4 / Tables 7.1-7.3), and O7: O4 with the frontier guide
+#: (:mod:`uav_lerobot.mapping.frontier_guide`), which is not the thesis's.
 OBSERVATION_SETS: dict[str, tuple[str, ...]] = {
     "O1": (OCCUPANCY, DEPTH_LINE),
     "O2": (OCCUPANCY, DEPTH_LINE, *_VELOCITIES),
@@ -44,6 +47,7 @@ OBSERVATION_SETS: dict[str, tuple[str, ...]] = {
     "O4": (OCCUPANCY, DEPTH_LINE, SEMANTIC_LINE),
     "O5": (OCCUPANCY, DEPTH_LINE, SEMANTIC, *_VELOCITIES),
     "O6": (OCCUPANCY, DEPTH_LINE, SEMANTIC_LINE, *_VELOCITIES),
+    "O7": (OCCUPANCY, DEPTH_LINE, SEMANTIC_LINE, FRONTIER_GUIDE),
 }
 
 #: Velocity bound used for the observation space (m/s and rad/s); far above any commanded speed.
@@ -52,7 +56,7 @@ MAP_SIZE = 64
 
 
 def resolve_observation_keys(observations: str | Sequence[str]) -> tuple[str, ...]:
-    """Turn ``"O1".."O6"``, ``"all"`` or an explicit list of keys into an ordered key tuple."""
+    """Turn ``"O1".."O7"``, ``"all"`` or an explicit list of keys into an ordered key tuple."""
     if isinstance(observations, str):
         if observations == "all":
             return ALL_KEYS
@@ -97,5 +101,6 @@ def observation_space(
         SEMANTIC: spaces.Box(0, NUM_CLASSES[SEMANTIC] - 1, (h, w), np.uint8),
         LINEAR_VELOCITY: spaces.Box(-VELOCITY_BOUND, VELOCITY_BOUND, (3,), np.float32),
         ANGULAR_VELOCITY: spaces.Box(-VELOCITY_BOUND, VELOCITY_BOUND, (3,), np.float32),
+        FRONTIER_GUIDE: spaces.Box(-1.0, 1.0, (3,), np.float32),
     }
     return spaces.Dict({k: table[k] for k in keys})

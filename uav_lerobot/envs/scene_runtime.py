@@ -14,6 +14,7 @@ import numpy as np
 from uav_lerobot.envs.observations import MAP_SIZE
 from uav_lerobot.mapping.egocentric import EgocentricMapper
 from uav_lerobot.mapping.explorable import explorable_mask
+from uav_lerobot.mapping.frontier_guide import FrontierGuide
 from uav_lerobot.mapping.grid import GridSpec, OccupancyGrid
 from uav_lerobot.scenes.catalog import load_scene
 from uav_lerobot.scenes.mjcf import compile_scene
@@ -39,6 +40,7 @@ class SceneRuntime:
     camera: RayCamera
     grid: OccupancyGrid
     mapper: EgocentricMapper
+    guide: FrontierGuide
     room_rects: np.ndarray  # (n_spaces, 4): x0, y0, x1, y1
     spawns: TrainingSpawnSampler
 
@@ -78,6 +80,7 @@ def scene_runtime_factory(
             camera=RayCamera(compiled, camera),
             grid=OccupancyGrid(spec, explorable),
             mapper=EgocentricMapper(spec, size=MAP_SIZE, cell=MAP_CELL),
+            guide=FrontierGuide(spec),
             room_rects=rects,
             spawns=TrainingSpawnSampler(plan),
         )

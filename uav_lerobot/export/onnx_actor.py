@@ -111,6 +111,8 @@ def _onboard_module(policy: Any, preprocessor: Any) -> Any:
                         encoded = torch.nn.functional.avg_pool2d(encoded, map_pool)
                 elif spec.kind == "depth_line":
                     encoded = value.float() / config.depth_max_m
+                elif spec.kind == "bounded_vector":
+                    encoded = value.float()
                 else:
                     mean = getattr(self, f"mean_{spec.env_key}")
                     encoded = (value.float() - mean) / getattr(self, f"scale_{spec.env_key}")

@@ -1,4 +1,5 @@
-"""Occupancy grid, explorable area and coverage, egocentric crop, frontiers (docs/mapping.md)."""
+"""Occupancy grid, explorable area and coverage, egocentric crop, frontiers and the frontier
+guide (docs/mapping.md)."""
 
 from uav_lerobot.mapping.cells import (
     MAP_CLASS_COLORS,
@@ -9,7 +10,13 @@ from uav_lerobot.mapping.cells import (
 )
 from uav_lerobot.mapping.egocentric import EgocentricMapper, one_hot_map
 from uav_lerobot.mapping.explorable import explorable_mask, floor_mask, obstacle_mask
-from uav_lerobot.mapping.frontiers import FrontierCluster, frontier_clusters, frontier_mask
+from uav_lerobot.mapping.frontier_guide import FrontierGuide
+from uav_lerobot.mapping.frontiers import (
+    FrontierCluster,
+    frontier_clusters,
+    frontier_mask,
+    planning_states,
+)
 from uav_lerobot.mapping.grid import GridSpec, OccupancyGrid
 
 __all__ = [
@@ -19,6 +26,7 @@ __all__ = [
     "CellState",
     "EgocentricMapper",
     "FrontierCluster",
+    "FrontierGuide",
     "GridSpec",
     "MapClass",
     "OccupancyGrid",
@@ -28,4 +36,5 @@ __all__ = [
     "frontier_mask",
     "obstacle_mask",
     "one_hot_map",
+    "planning_states",
 ]

@@ -16,7 +16,8 @@ canonical network inputs (:func:`encode_observation`), under the dataset keys, a
   ``(B, 4, H/2, W/2)`` (exactly ``avg_pool2d`` of its one-hot, at a quarter of the size);
 - semantic line: one-hot float32 ``(B, 6, 64)``;
 - depth line: float32 ``(B, 64)`` divided by the sensor range (4 m);
-- velocities: float32 ``(B, 3)`` (mean/std-normalised afterwards by LeRobot's normaliser).
+- velocities: float32 ``(B, 3)`` (mean/std-normalised afterwards by LeRobot's normaliser);
+- frontier guide (O7): float32 ``(B, 3)`` as the env gives it, already in [-1, 1].
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ from uav_lerobot.data.features import (
 from uav_lerobot.envs.observations import (
     ANGULAR_VELOCITY,
     DEPTH_LINE,
+    FRONTIER_GUIDE,
     LINEAR_VELOCITY,
     NUM_CLASSES,
     OBSERVATION_SETS,
@@ -50,7 +52,7 @@ from uav_lerobot.envs.observations import (
 )
 
 OBS_PREFIX = "observation."
-InputKind = Literal["class_image", "class_line", "depth_line", "vector"]
+InputKind = Literal["class_image", "class_line", "depth_line", "vector", "bounded_vector"]
 
 
 @dataclass(frozen=True)
@@ -95,6 +97,7 @@ _INPUTS: dict[str, tuple[InputKind, str]] = {
     SEMANTIC_LINE: ("class_line", "semantic line (centre row), one-hot 6 classes"),
     LINEAR_VELOCITY: ("vector", "linear velocity, mean/std"),
     ANGULAR_VELOCITY: ("vector", "angular velocity, mean/std"),
+    FRONTIER_GUIDE: ("bounded_vector", "frontier guide: cos, sin of its bearing, path length"),
 }
 _SPACE = observation_space(tuple(_INPUTS))
 INPUT_SPECS: dict[str, InputSpec] = {
@@ -126,7 +129,7 @@ NORMALISED_KINDS: frozenset[str] = frozenset({"vector"})
 
 
 def input_specs(observations: str) -> tuple[InputSpec, ...]:
-    """The inputs of observation set ``observations`` (``O1``..``O6``): images first, then the
+    """The inputs of observation set ``observations`` (``O1``..``O7``): images first, then the
     1-D inputs, each group in the set's order (the network's concatenation order)."""
     if observations not in OBSERVATION_SETS:
         raise ValueError(
