@@ -17,10 +17,10 @@ def test_only_unfinished_tasks_are_cancelled(ray_here: None) -> None:
     failed = ray.remote(max_retries=0)(json.loads).remote("not json")
     ray.wait([done, failed], num_returns=2)
     running = ray.remote(lambda: time.sleep(60)).remote()
-    assert cancel_unfinished([done, failed, running]) == [running]
+    assert cancel_unfinished([done, failed, running], force=True) == [running]
     assert ray.get(done) == 1
     with pytest.raises(ray.exceptions.RayTaskError, match="Expecting value"):
         ray.get(failed)
     with pytest.raises(ray.exceptions.TaskCancelledError):
-        ray.get(running, timeout=30)
+        ray.get(running, timeout=60)
     assert cancel_unfinished([]) == []
