@@ -53,13 +53,13 @@ class RecordConfig:
     """Record episodes flown by an expert or a human into a LeRobot dataset (v3.0, 4 fps).
 
     Every frame holds all observations (depth and semantic images, occupancy map, depth and
-    semantic lines, velocities), the pose, the action, reward/done/success and the coverage;
-    each episode's provenance (scene, spawn, expert, mode, seed...) goes into its task string
-    and meta/uav_provenance.json. Each episode is committed as soon as it ends: Ctrl-C or
-    kill -9 loses only the unfinished one. --resume=true appends (repairing a crash first);
-    with --seed, episode i uses seed+i and a resumed run skips seeds already recorded, so the
-    same command completes an interrupted run. Teleop pilots: SAVE keeps the episode, DISCARD
-    drops it, QUIT drops it and stops. Dashes work too (--repo-id = --repo_id).
+    semantic lines, velocities, frontier guide), the pose, the action, reward/done/success and
+    the coverage; each episode's provenance (scene, spawn, expert, mode, seed...) goes into its
+    task string and meta/uav_provenance.json. Each episode is committed as soon as it ends:
+    Ctrl-C or kill -9 loses only the unfinished one. --resume=true appends (repairing a crash
+    first); with --seed, episode i uses seed+i and a resumed run skips seeds already recorded,
+    so the same command completes an interrupted run. Teleop pilots: SAVE keeps the episode,
+    DISCARD drops it, QUIT drops it and stops. Dashes work too (--repo-id = --repo_id).
     With --learner-path, the checkpoint flies and the expert only labels (DAgger; --beta mixes in
     the expert's own actions). --shield.margin flies every action through the footprint shield
     (docs/shield.md); the recorded action is then the one flown, or DAgger's label.
