@@ -24,14 +24,15 @@ logger = logging.getLogger(__name__)
 @dataclass
 class AugmentConfig:
     """Write a NEW dataset holding every episode of --repo-id, its left-right mirror image
-    (--flip: images, lines and map mirrored, yaw rate, vy, wx, wz and pose y/yaw negated) and
-    --noise-copies copies with Gaussian noise of std --action-noise on both actions (clipped to
-    [0,1] x [-1,1]) of the original and of the mirror image. Each episode keeps its provenance
-    (augmentation none | flip | noise(std=S) | flip+noise(std=S), source episode, mirrored
-    spawn); LeRobot recomputes the stats. The source is never modified. Each episode is
-    committed as written: after Ctrl-C or kill -9, --resume=true completes the run. Dashes
-    work too (--repo-id = --repo_id). Example: uav-augment --repo-id=local/uav_expert
-    --flip=true --action-noise=0.05 --out-repo-id=local/uav_expert_aug
+    (--flip: images, lines and map mirrored, yaw rate, vy, wx, wz, the frontier guide's sine and
+    pose y/yaw negated) and --noise-copies copies with Gaussian noise of std --action-noise on
+    both actions (clipped to [0,1] x [-1,1]) of the original and of the mirror image. Each
+    episode keeps its provenance (augmentation none | flip | noise(std=S) | flip+noise(std=S),
+    source episode, mirrored spawn); LeRobot recomputes the stats. The source is never modified.
+    Each episode is committed as written: after Ctrl-C or kill -9, --resume=true completes the
+    run. Dashes work too (--repo-id = --repo_id). Example: uav-augment
+    --repo-id=local/uav_expert --flip=true --action-noise=0.05
+    --out-repo-id=local/uav_expert_aug
     """
 
     # Source dataset id; it lives in --root.
