@@ -65,13 +65,21 @@ class FrontierGuide:
             else None
         )
         self._min_dist2 = math.ceil((min_range / spec.resolution) ** 2)
-        cells = spec.shape[0] * spec.shape[1]
-        self._dist = np.full(cells, -1, dtype=np.int64)
-        self._parent = np.empty(cells, dtype=np.int64)
-        self._touched = np.empty(cells, dtype=np.int64)
-        self._entry_cell = np.empty(8 * cells + 1, dtype=np.int64)
-        self._entry_next = np.empty(8 * cells + 1, dtype=np.int64)
-        self._path = np.empty(cells, dtype=np.int64)
+        self._scratch: tuple[np.ndarray, ...] | None = None  # the search's, made on first use
+
+    def _buffers(self) -> tuple[np.ndarray, ...]:
+        """The search's scratch buffers (``nearest_frontier_path``'s), then the path."""
+        if self._scratch is None:
+            cells = self.spec.shape[0] * self.spec.shape[1]
+            self._scratch = (
+                np.full(cells, -1, dtype=np.int64),  # dist
+                np.empty(cells, dtype=np.int64),  # parent
+                np.empty(cells, dtype=np.int64),  # touched
+                np.empty(8 * cells + 1, dtype=np.int64),  # entry_cell
+                np.empty(8 * cells + 1, dtype=np.int64),  # entry_next
+                np.empty(cells, dtype=np.int64),  # path
+            )
+        return self._scratch
 
     def path(self, states: np.ndarray, x: float, y: float) -> tuple[np.ndarray, int]:
         """The search's path from the drone at ``(x, y)`` to the nearest frontier: ``(n, 2)``
@@ -89,23 +97,13 @@ class FrontierGuide:
             near_wall = cv2.dilate(occupied, self._inflate, borderType=cv2.BORDER_CONSTANT)
             if not near_wall[iy, ix]:
                 passable &= ~near_wall.view(bool)
-        length = nearest_frontier_path(
-            passable,
-            frontier,
-            iy,
-            ix,
-            self._min_dist2,
-            self._dist,
-            self._parent,
-            self._touched,
-            self._entry_cell,
-            self._entry_next,
-            self._path,
-        )
+        buffers = self._buffers()
+        path = buffers[-1]
+        length = nearest_frontier_path(passable, frontier, iy, ix, self._min_dist2, *buffers)
         if length == 0:
             return np.empty((0, 2)), 0
-        leg = straight_leg_end(passable, self._path, length, self._radius)
-        rows, cols = np.divmod(self._path[:length], spec.shape[1])
+        leg = straight_leg_end(passable, path, length, self._radius)
+        rows, cols = np.divmod(path[:length], spec.shape[1])
         wx, wy = spec.cell_to_world(rows, cols)
         return np.stack((wx, wy), axis=1), leg
 
