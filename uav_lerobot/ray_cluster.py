@@ -181,9 +181,9 @@ def task_result(ref: Any) -> Any:
 def cancel_unfinished(refs: Sequence[Any], force: bool = False) -> list[Any]:
     """Cancel the tasks of ``refs`` that have not finished; return them.
 
-    A finished task is never cancelled: Ray 2.61's driver can abort the whole process
-    (``task_manager.cc``: "Tried to complete task that was not pending") when a cancel
-    meets a task whose reply is being completed."""
+    A finished task is never cancelled: after a cancel of a task that had already failed,
+    Ray 2.61's driver aborted the whole process (``task_manager.cc``: "Tried to complete task
+    that was not pending")."""
     import ray
 
     if not refs:
