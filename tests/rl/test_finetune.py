@@ -235,6 +235,12 @@ def test_bad_invocations_are_refused_with_a_reason(tmp_path: Path, capsys) -> No
     assert "--shield.held_turn must be in [0, 1)" in capsys.readouterr().err
     assert cli.main(["--from-scratch=true", "--env.shield_weight=-1"]) == 2
     assert "--env.shield_weight must be >= 0" in capsys.readouterr().err
+    assert cli.main(["--from-scratch=true", "--env.frontier_shaping=-1"]) == 2
+    assert "--env.frontier_shaping must be >= 0" in capsys.readouterr().err
+    assert (
+        cli.main(["--from-scratch=true", "--env.frontier_shaping=1", "--offline.repo_id=a/b"]) == 2
+    )
+    assert "the demos' unshaped ones" in capsys.readouterr().err
     assert cli.main(["--from-scratch=true", "--env.scene=train_1,gen:hall:9-3"]) == 2
     assert "scene range 'gen:hall:9-3'" in capsys.readouterr().err
     assert cli.main(["--from-scratch=true", "--env.scene= , "]) == 2
@@ -285,6 +291,25 @@ def test_sac_from_scratch_learns_to_cover_the_open_room(tmp_path: Path) -> None:
     assert np.mean(random_coverage) < 0.45
     assert result.coverage >= 0.70, result
     assert result.collision_rate <= 0.25, result
+
+
+def test_frontier_shaping_changes_the_training_rewards_and_nothing_else(tmp_path: Path) -> None:
+    """All steps random prefill (no updates): the same flights with and without the shaping;
+    the training returns differ by its terms, the periodic evaluation's do not."""
+    flags = {"steps": 480, "prefill": 480, "log_freq": 240, "save_freq": 480, "eval.freq": 480}
+    runs = {}
+    for weight in (0.0, 1.0):
+        out = tmp_path / f"w{weight}"
+        assert cli.main(_args(out, **flags, **{"env.frontier_shaping": weight})) == 0
+        runs[weight] = (_rows(out / "curves.csv"), _rows(out / "evaluations.csv"))
+    (bare, bare_evals), (shaped, shaped_evals) = runs[0.0], runs[1.0]
+    assert [r["coverage"] for r in shaped] == [r["coverage"] for r in bare]
+    assert [r["return"] for r in shaped] != [r["return"] for r in bare]
+    assert shaped_evals == bare_evals
+    saved = json.loads(
+        (last_checkpoint(tmp_path / "w1.0") / "pretrained_model/train_config.json").read_text()
+    )
+    assert saved["env"]["frontier_shaping"] == 1.0
 
 
 @pytest.fixture

@@ -91,6 +91,11 @@ class EnvSection:
     # Reward weight of the shield term: minus this times how far (L1) the shield moved the
     # policy's action (experts/shield_wrapper.py; only with --shield.margin).
     shield_weight: float = SHIELD_PENALTY
+    # Potential-based shaping towards the nearest frontier (envs/frontier_shaping.py): each
+    # reward gains gamma*phi(s') - phi(s), phi = -this x the drone's path length (m) to the
+    # nearest frontier on its own map; the optimal policies stay the same. Training envs only
+    # (0: off, the thesis's reward).
+    frontier_shaping: float = 0.0
     # Parallel envs of the batched vector env.
     num_envs: int = 8
     # Worker processes besides this one (1 uses both cores of a 2-core machine).
@@ -292,6 +297,15 @@ class FinetuneConfig:
             raise ValueError(f"--reward_scale must be > 0, got {self.reward_scale}")
         if not self.updates_per_step > 0:
             raise ValueError(f"--updates_per_step must be > 0, got {self.updates_per_step}")
+        if self.env.frontier_shaping < 0:
+            raise ValueError(
+                f"--env.frontier_shaping must be >= 0, got {self.env.frontier_shaping}"
+            )
+        if self.env.frontier_shaping and self.offline.repo_id:
+            raise ValueError(
+                "--env.frontier_shaping with --offline.repo_id would mix shaped online rewards "
+                "with the demos' unshaped ones: use one or the other"
+            )
         if self.policy.freeze_encoder and self.from_scratch:
             raise ValueError(
                 "--policy.freeze_encoder=true keeps a trained encoder: give --policy.path, "

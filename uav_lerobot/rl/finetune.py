@@ -26,6 +26,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from uav_lerobot.envs.frontier_shaping import FrontierShapingWrapper
 from uav_lerobot.envs.observations import observation_space, resolve_observation_keys
 from uav_lerobot.envs.vector import BatchedVectorEnv, Wrapper
 from uav_lerobot.experts.shield_wrapper import ShieldWrapper
@@ -123,6 +124,15 @@ def _env_wrappers(cfg: FinetuneConfig) -> tuple[Wrapper, ...]:
     return (partial(ShieldWrapper, config=cfg.shield, penalty=cfg.env.shield_weight),)
 
 
+def _training_wrappers(cfg: FinetuneConfig) -> tuple[Wrapper, ...]:
+    """What wraps the training envs: :func:`_env_wrappers`, then the frontier shaping when
+    ``--env.frontier_shaping`` is set (evaluations keep the thesis's reward)."""
+    if not cfg.env.frontier_shaping:
+        return _env_wrappers(cfg)
+    shaping = partial(FrontierShapingWrapper, weight=cfg.env.frontier_shaping, gamma=cfg.gamma)
+    return (*_env_wrappers(cfg), shaping)
+
+
 def _env_kwargs(cfg: FinetuneConfig, observations: str) -> dict[str, Any]:
     return {
         "scene": cfg.env.scene,
@@ -215,7 +225,7 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
         _env_kwargs(cfg, observations),
         cfg.env.num_workers,
         cfg.env.spin_s,
-        _env_wrappers(cfg),
+        _training_wrappers(cfg),
     )
     n = cfg.env.num_envs
     frozen, device = cfg.policy.freeze_encoder, cfg.policy.device
