@@ -110,6 +110,11 @@ def test_a_scene_file_missing_on_a_worker_is_one_line(ray_here: None, tmp_path: 
     assert not (tmp_path / "ds").exists()  # nothing committed: the new dataset is removed
 
 
+#: Episodes of the interrupted recordings: enough that the resumed run cannot finish them all
+#: between its first commit and the Ctrl-C (Ray runs several at once and commits in bursts).
+EPISODES = 16
+
+
 def _cli(root: Path, *extra: str) -> list[str]:
     return [
         UAV_RECORD,
@@ -119,7 +124,7 @@ def _cli(root: Path, *extra: str) -> list[str]:
         "--repo-id=local/ray",
         f"--root={root}",
         "--seed=0",
-        "--episodes=8",
+        f"--episodes={EPISODES}",
         "--time-limit-s=10",
         "--resume=true",
         "--progress=false",
@@ -169,7 +174,7 @@ def test_kill9_and_ctrl_c_of_the_driver_keep_the_committed_episodes_and_resume_c
         _end_session(proc)
     repair_dataset(root)  # as --resume does first: the kill may have cut a commit short
     saved = LeRobotDataset("local/ray", root=root).num_episodes
-    assert 2 <= saved < 8 and _seeds(root) == list(range(saved))
+    assert 2 <= saved < EPISODES and _seeds(root) == list(range(saved))
 
     proc = _start(root)  # --resume=true: only the missing seeds
     try:
@@ -181,12 +186,13 @@ def test_kill9_and_ctrl_c_of_the_driver_keep_the_committed_episodes_and_resume_c
     assert proc.returncode == 130 and b"interrupted" in err, err[-2000:]
     assert not (root / ".uav_commit").exists()  # Ctrl-C waited for the commit to end
     saved = LeRobotDataset("local/ray", root=root).num_episodes
-    assert saved < 8 and _seeds(root) == list(range(saved))
+    assert saved < EPISODES and _seeds(root) == list(range(saved))
 
     done = subprocess.run(_cli(root), capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     ds = LeRobotDataset("local/ray", root=root)
-    assert ds.num_episodes == 8 and len(ds) == 8 * 40 and _seeds(root) == list(range(8))
+    assert ds.num_episodes == EPISODES and len(ds) == EPISODES * 40
+    assert _seeds(root) == list(range(EPISODES))
 
 
 def _refused(argv: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> str:
