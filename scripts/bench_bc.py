@@ -59,7 +59,7 @@ STEP_RE = re.compile(r"step:(\d+\S*) .*?loss:([0-9.]+).*?updt_s:([0-9.]+) data_s
 def parse_args() -> argparse.Namespace:
     """Command-line options."""
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("--observations", default="O4", help="observation set O1..O7 (default O4)")
+    p.add_argument("--observations", default="O4", help="observation set O1..O8 (default O4)")
     p.add_argument("--batch-size", type=int, default=200)
     p.add_argument("--iterations", type=int, default=2000, help="timed BC updates")
     p.add_argument("--threads", type=int, default=2, help="torch intra-op threads")

@@ -67,7 +67,7 @@ class DemoConfig:
     scene: str = "train_1"  # training scene: recording and fine-tuning
     episodes: int = 3  # frontier-expert episodes to record
     action_noise: float = 0.05  # uav-augment --action-noise (0: mirror images only)
-    observations: str = "O4"  # observation set of the BC policy (O1..O7)
+    observations: str = "O4"  # observation set of the BC policy (O1..O8)
     bc_steps: int = 600  # lerobot-train --steps
     bc_batch_size: int = 128  # lerobot-train --batch_size
     slim_copy: bool = True  # train on a copy without the image features the set does not read

@@ -44,6 +44,7 @@ def test_observation_sets_wire_the_thesis_keys() -> None:
         "angular_velocity",
     }
     assert OBSERVATION_SETS["O7"] == (*OBSERVATION_SETS["O4"], "frontier_guide")
+    assert OBSERVATION_SETS["O8"] == (*OBSERVATION_SETS["O6"], "frontier_guide")
     for name, keys in OBSERVATION_SETS.items():
         env = ExploreEnv(scene="tiny", observations=name)
         obs, _ = env.reset(seed=0)
@@ -55,7 +56,7 @@ def test_observation_key_list_and_errors() -> None:
     assert resolve_observation_keys("all") == ALL_KEYS
     assert resolve_observation_keys(["depth", "occupancy"]) == ("depth", "occupancy")
     with pytest.raises(ValueError, match="unknown observation set"):
-        resolve_observation_keys("O8")
+        resolve_observation_keys("O9")
     with pytest.raises(ValueError, match="unknown observation keys"):
         resolve_observation_keys(["depth", "rgb"])
     with pytest.raises(ValueError, match="controller"):

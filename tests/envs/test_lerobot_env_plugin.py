@@ -107,7 +107,7 @@ def test_cli_parses_spawn(arg: str, spawn: int | str) -> None:
         ({"spawn": "random"}, "spawn"),
         ({"spawn": -1}, "start index"),
         ({"controller": "rocket"}, "controller"),
-        ({"observations": "O8"}, "observation set"),
+        ({"observations": "O9"}, "observation set"),
         ({"fps": 30}, "fps"),
         ({"time_limit_s": 0.0}, "time_limit_s"),
         ({"render_mode": "human"}, "render_mode"),

@@ -64,8 +64,8 @@ def test_each_encoder_brings_its_own_widths_and_map_input_into_the_config(
 
 
 def test_unknown_observation_set_is_refused() -> None:
-    with pytest.raises(ValueError, match="--policy.observations='O8': use one of O1, O2"):
-        UAVBCConfig(observations="O8", device="cpu")
+    with pytest.raises(ValueError, match="--policy.observations='O9': use one of O1, O2"):
+        UAVBCConfig(observations="O9", device="cpu")
 
 
 def test_missing_feature_names_the_key_the_set_and_the_usable_sets(make_config) -> None:

@@ -36,6 +36,7 @@ EXPECTED = {
     "O5": ({OCC, DLINE, SEM, *VELS}, {OCC: 4, SEM: 6}, 2 * 128 + 64 + 6),
     "O6": ({OCC, DLINE, SLINE, *VELS}, {OCC: 4}, 128 + 64 + 6 * 64 + 6),
     "O7": ({OCC, DLINE, SLINE, GUIDE}, {OCC: 4}, 128 + 64 + 6 * 64 + 3),
+    "O8": ({OCC, DLINE, SLINE, *VELS, GUIDE}, {OCC: 4}, 128 + 64 + 6 * 64 + 6 + 3),
 }
 SETS = tuple(EXPECTED)
 

@@ -65,7 +65,7 @@ class ExploreEnv(gym.Env):
             ``gen:<family>:<seed>``, a path to a floor-plan YAML, or several of them (a list or a
             comma-separated string, where ``gen:[<family>:]<first>-<last>`` names a range of
             floors; each reset picks one uniformly at random).
-        observations: ``"O1"``..``"O7"`` (default ``"O4"``), ``"all"``, or a list of keys.
+        observations: ``"O1"``..``"O8"`` (default ``"O4"``), ``"all"``, or a list of keys.
         controller: ``"ideal"`` (kinematic, the thesis's) or ``"quadrotor"`` (dynamic).
         spawn: ``"train"`` (random room, random yaw), an evaluation start index, or ``(x, y, yaw)``.
             ``reset(options={"spawn": ...})`` overrides it for one episode.

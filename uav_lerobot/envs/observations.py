@@ -1,4 +1,4 @@
-"""Observation keys, the thesis's observation sets O1..O6 (and O7), and their gymnasium spaces.
+"""Observation keys, the thesis's observation sets O1..O6 (and O7, O8), and their gymnasium spaces.
 
 Keys are the dataset feature keys without the ``observation.`` prefix. Class maps (occupancy,
 semantic image and line) are integer class ids; policies one-hot them in their processors.
@@ -38,8 +38,10 @@ ALL_KEYS: tuple[str, ...] = (
 IMAGE_KEYS = frozenset({DEPTH, SEMANTIC})
 _VELOCITIES = (LINEAR_VELOCITY, ANGULAR_VELOCITY)
 
-#: The thesis's observation sets (section 4 / Tables 7.1-7.3), and O7: O4 with the frontier guide
-#: (:mod:`uav_lerobot.mapping.frontier_guide`), which is not the thesis's.
+#: The thesis's observation sets (section 4 / Tables 7.1-7.3), and two that are not the thesis's:
+#: O7, O4 with the frontier guide (:mod:`uav_lerobot.mapping.frontier_guide`), and O8, O6 with
+#: it (the velocities are the last action under the ideal controller: a memoryless policy that
+#: sees them can commit to a turn instead of alternating).
 OBSERVATION_SETS: dict[str, tuple[str, ...]] = {
     "O1": (OCCUPANCY, DEPTH_LINE),
     "O2": (OCCUPANCY, DEPTH_LINE, *_VELOCITIES),
@@ -48,6 +50,7 @@ OBSERVATION_SETS: dict[str, tuple[str, ...]] = {
     "O5": (OCCUPANCY, DEPTH_LINE, SEMANTIC, *_VELOCITIES),
     "O6": (OCCUPANCY, DEPTH_LINE, SEMANTIC_LINE, *_VELOCITIES),
     "O7": (OCCUPANCY, DEPTH_LINE, SEMANTIC_LINE, FRONTIER_GUIDE),
+    "O8": (OCCUPANCY, DEPTH_LINE, SEMANTIC_LINE, *_VELOCITIES, FRONTIER_GUIDE),
 }
 
 #: Velocity bound used for the observation space (m/s and rad/s); far above any commanded speed.
@@ -56,7 +59,7 @@ MAP_SIZE = 64
 
 
 def resolve_observation_keys(observations: str | Sequence[str]) -> tuple[str, ...]:
-    """Turn ``"O1".."O7"``, ``"all"`` or an explicit list of keys into an ordered key tuple."""
+    """Turn ``"O1".."O8"``, ``"all"`` or an explicit list of keys into an ordered key tuple."""
     if isinstance(observations, str):
         if observations == "all":
             return ALL_KEYS

@@ -62,7 +62,7 @@ class EvalConfig:
     starts: int | None = None
     # Output folder (default outputs/eval/<timestamp>).
     output_dir: str | None = None
-    # Observation set of the baselines (O1..O7, default O4); checkpoints use their config's.
+    # Observation set of the baselines (O1..O8, default O4); checkpoints use their config's.
     observations: str | None = None
     # Flight controller: ideal (kinematic, the thesis's) or quadrotor (dynamic).
     controller: str = "ideal"

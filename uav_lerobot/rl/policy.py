@@ -41,7 +41,7 @@ class PolicyBundle:
 
     @property
     def observations(self) -> str:
-        """The policy's observation set (``O1``..``O6``)."""
+        """The policy's observation set (``O1``..``O8``)."""
         return self.policy.config.observations
 
 

@@ -35,7 +35,7 @@ class UavExploreEnvConfig(EnvConfig):
     Args:
         scene: a scene name (``test_A``...), ``gen:<seed>``, a floor-plan path, or several,
             comma-separated (``spawn='train'``/index: one drawn per episode).
-        observations: the observation set ``O1``..``O7`` (or ``all``); must equal (or contain)
+        observations: the observation set ``O1``..``O8`` (or ``all``); must equal (or contain)
             the evaluated policy's set.
         controller: ``ideal`` or ``quadrotor``.
         spawn: ``train`` (random training spawn per episode), ``eval`` (episode ``e`` of an

@@ -1,7 +1,7 @@
 """``uav_bc``: behaviour cloning of the exploration expert (``lerobot-train --policy.type=uav_bc``).
 
 The thesis's BC stage: an L1 loss between the actor's deterministic action and the expert's,
-lr 1e-4, batch 200, 2000 iterations, no scheduler. ``observations`` (``O1``..``O7``) picks the
+lr 1e-4, batch 200, 2000 iterations, no scheduler. ``observations`` (``O1``..``O8``) picks the
 inputs; see ``docs/bc_policy.md``.
 """
 
@@ -36,7 +36,7 @@ class UAVBCConfig(PreTrainedConfig):
 
     # Observation set: O1 map+depth line; O2 O1+velocities; O3 map+depth line+semantic image;
     # O4 map+depth line+semantic line (the thesis's best); O5 O3+velocities; O6 O4+velocities;
-    # O7 O4+frontier guide (not the thesis's).
+    # O7 O4+frontier guide, O8 O6+frontier guide (not the thesis's).
     observations: str = "O4"
     # Image encoder: cnn (patchify stem + 2x2 stride-2 convs, flattened; far cheaper on a CPU)
     # or convnext_gap (the thesis's ConvNeXt with global average pooling). docs/sac.md.

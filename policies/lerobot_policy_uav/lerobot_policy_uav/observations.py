@@ -17,7 +17,7 @@ canonical network inputs (:func:`encode_observation`), under the dataset keys, a
 - semantic line: one-hot float32 ``(B, 6, 64)``;
 - depth line: float32 ``(B, 64)`` divided by the sensor range (4 m);
 - velocities: float32 ``(B, 3)`` (mean/std-normalised afterwards by LeRobot's normaliser);
-- frontier guide (O7): float32 ``(B, 3)`` as the env gives it, already in [-1, 1].
+- frontier guide (O7, O8): float32 ``(B, 3)`` as the env gives it, already in [-1, 1].
 """
 
 from __future__ import annotations
@@ -129,7 +129,7 @@ NORMALISED_KINDS: frozenset[str] = frozenset({"vector"})
 
 
 def input_specs(observations: str) -> tuple[InputSpec, ...]:
-    """The inputs of observation set ``observations`` (``O1``..``O7``): images first, then the
+    """The inputs of observation set ``observations`` (``O1``..``O8``): images first, then the
     1-D inputs, each group in the set's order (the network's concatenation order)."""
     if observations not in OBSERVATION_SETS:
         raise ValueError(
