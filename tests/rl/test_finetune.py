@@ -237,10 +237,6 @@ def test_bad_invocations_are_refused_with_a_reason(tmp_path: Path, capsys) -> No
     assert "--env.shield_weight must be >= 0" in capsys.readouterr().err
     assert cli.main(["--from-scratch=true", "--env.frontier_shaping=-1"]) == 2
     assert "--env.frontier_shaping must be >= 0" in capsys.readouterr().err
-    assert (
-        cli.main(["--from-scratch=true", "--env.frontier_shaping=1", "--offline.repo_id=a/b"]) == 2
-    )
-    assert "the demos' unshaped ones" in capsys.readouterr().err
     assert cli.main(["--from-scratch=true", "--env.scene=train_1,gen:hall:9-3"]) == 2
     assert "scene range 'gen:hall:9-3'" in capsys.readouterr().err
     assert cli.main(["--from-scratch=true", "--env.scene= , "]) == 2

@@ -14,7 +14,7 @@ from uav_lerobot.data.features import decode_frame
 from uav_lerobot.envs.explore_env import ExploreEnv
 from uav_lerobot.rl import cli
 from uav_lerobot.rl.curves import read_rows
-from uav_lerobot.rl.offline import load_demonstrations
+from uav_lerobot.rl.offline import load_demonstrations, shaped_rewards
 
 
 @pytest.mark.slow
@@ -63,6 +63,53 @@ def test_a_copy_without_the_images_gives_the_same_o4_demos(
     o3 = ExploreEnv(scene="tiny", observations="O3").observation_space
     with pytest.raises(ValueError, match="lacks observation.images"):
         load_demonstrations("local/slim", tmp_path / "slim", o3, progress=False)
+
+
+def test_shaped_demo_rewards_add_the_potential_difference_and_telescope() -> None:
+    rewards = np.array([1.0, 0.5, -100.0], np.float32)
+    guides = np.array([[1, 0, 0.2], [1, 0, 0.1], [0, 1, 0.3]], np.float32)  # L = 3, 1.5, 4.5 m
+    weight, gamma = 2.0, 0.9
+    shaped = shaped_rewards(rewards, guides, True, weight, gamma)
+    phi = -weight * 15.0 * guides[:, 2].astype(np.float64)
+    expected = rewards + np.array([gamma * phi[1] - phi[0], gamma * phi[2] - phi[1], -phi[2]])
+    np.testing.assert_allclose(shaped, expected, rtol=1e-6)
+    discounts = gamma ** np.arange(3)
+    assert float(discounts @ (shaped - rewards)) == pytest.approx(-phi[0], rel=1e-6)
+
+
+@pytest.mark.slow
+def test_demos_are_shaped_as_the_training_envs_are(
+    recorded_tiny_dataset: Path, tmp_path: Path
+) -> None:
+    """Each stored reward gains L(s_t) - gamma L(s_t+1) (weight 1), L read off the frames;
+    a terminal last frame pays its whole potential back. A dataset without the guide is
+    refused."""
+    from lerobot.datasets import remove_feature
+
+    space = ExploreEnv(scene="tiny", observations="O4").observation_space
+    plain = load_demonstrations("local/tiny", recorded_tiny_dataset, space, progress=False)
+    shaped = load_demonstrations(
+        "local/tiny", recorded_tiny_dataset, space, progress=False, frontier_shaping=(1.0, 0.99)
+    )
+    ds = LeRobotDataset("local/tiny", root=recorded_tiny_dataset)
+    frames = [decode_frame(ds[i]) for i in range(len(ds))]
+    assert plain.size == shaped.size
+    rows = np.flatnonzero(plain.is_start)
+    delta = (shaped.batch(rows)["reward"] - plain.batch(rows)["reward"]).numpy()
+    stored = [i for i, f in enumerate(frames) if not (f["done"][0] and f["truncated"][0])]
+    assert len(stored) == len(delta)
+    for k, i in enumerate(stored):
+        distance = 15.0 * float(frames[i]["frontier_guide"][2])
+        following = (
+            0.0 if frames[i]["done"][0] else 15.0 * float(frames[i + 1]["frontier_guide"][2])
+        )
+        assert delta[k] == pytest.approx(distance - 0.99 * following, abs=1e-4)
+    full = LeRobotDataset("local/tiny", root=recorded_tiny_dataset)
+    remove_feature(
+        full, ["observation.frontier_guide"], output_dir=tmp_path / "old", repo_id="local/old"
+    )
+    with pytest.raises(ValueError, match="--env.frontier_shaping needs to shape its rewards"):
+        load_demonstrations("local/old", tmp_path / "old", space, False, (1.0, 0.99))
 
 
 @pytest.mark.slow

@@ -26,6 +26,8 @@ from uav_lerobot.mapping.frontiers import frontier_mask, planning_states
 from uav_lerobot.mapping.grid import GridSpec
 from uav_lerobot.mapping.kernels import nearest_frontier_path, straight_leg_end
 
+#: Path length (m) that the guide's distance reads as 1.
+DISTANCE_SCALE = 15.0
 #: The guide when no frontier is reachable: no bearing, as far as it reads.
 NO_FRONTIER = np.array([0.0, 0.0, 1.0], dtype=np.float32)
 
@@ -47,7 +49,7 @@ class FrontierGuide:
         spec: GridSpec,
         min_range: float = 0.5,
         clearance: float = 0.2,
-        distance_scale: float = 15.0,
+        distance_scale: float = DISTANCE_SCALE,
     ) -> None:
         if min_range < 0 or clearance < 0 or distance_scale <= 0:
             raise ValueError(

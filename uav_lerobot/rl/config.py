@@ -93,8 +93,8 @@ class EnvSection:
     shield_weight: float = SHIELD_PENALTY
     # Potential-based shaping towards the nearest frontier (envs/frontier_shaping.py): each
     # reward gains gamma*phi(s') - phi(s), phi = -this x the drone's path length (m) to the
-    # nearest frontier on its own map; the optimal policies stay the same. Training envs only
-    # (0: off, the thesis's reward).
+    # nearest frontier on its own map; the optimal policies stay the same. Training envs and
+    # --offline demos (whose dataset must hold observation.frontier_guide); 0: off.
     frontier_shaping: float = 0.0
     # Parallel envs of the batched vector env.
     num_envs: int = 8
@@ -300,11 +300,6 @@ class FinetuneConfig:
         if self.env.frontier_shaping < 0:
             raise ValueError(
                 f"--env.frontier_shaping must be >= 0, got {self.env.frontier_shaping}"
-            )
-        if self.env.frontier_shaping and self.offline.repo_id:
-            raise ValueError(
-                "--env.frontier_shaping with --offline.repo_id would mix shaped online rewards "
-                "with the demos' unshaped ones: use one or the other"
             )
         if self.policy.freeze_encoder and self.from_scratch:
             raise ValueError(

@@ -219,7 +219,10 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
     demos = None
     if cfg.offline.repo_id:
         space = observation_space(resolve_observation_keys(observations))  # the env's
-        demos = load_demonstrations(cfg.offline.repo_id, cfg.offline.root, space, cfg.progress)
+        shaping = (cfg.env.frontier_shaping, cfg.gamma) if cfg.env.frontier_shaping else None
+        demos = load_demonstrations(
+            cfg.offline.repo_id, cfg.offline.root, space, cfg.progress, shaping
+        )
     envs = BatchedVectorEnv(
         cfg.env.num_envs,
         _env_kwargs(cfg, observations),
