@@ -22,6 +22,7 @@ from uav_lerobot.export.onnx_actor import ExportError, OnnxActor, export_onnx, r
         ("O7", {}),
         ("O8", {}),
         ("O4", {"map_pool": 1}),
+        ("O7", {"clearance_sectors": 16}),
         ("O4", {"encoder": "convnext_gap", "map_pool": 1, "flat_features": 0}),
     ],
 )

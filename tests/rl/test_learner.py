@@ -27,6 +27,7 @@ SMALL = {"feature_dim": 16, "hidden_dims": (32,), "encoder_dims": (8, 16), "enco
         (["--updates_per_step=0"], "--updates_per_step must be > 0, got 0"),
         (["--updates_per_step=-0.5"], "--updates_per_step must be > 0, got -0.5"),
         (["--policy.map_pool=3"], "--policy.map_pool must be one of 1, 2, got 3"),
+        (["--policy.clearance_sectors=2"], "--policy.clearance_sectors must be 0 (off) or"),
         (["--n_step=0"], "--n_step must be >= 1, got 0"),
         (["--policy.device=tpu"], "--policy.device='tpu': use cpu, cuda, cuda:N or mps"),
         (["--policy.device=cpu:1"], "use cpu, cuda, cuda:N or mps"),
@@ -94,6 +95,24 @@ def test_transitions_encoded_in_one_pass_equal_two_separate_encodings(
             assert torch.equal(encoded[side][key], value), (side, key)
             assert encoded[side][key].stride() == value.stride(), (side, key)  # channels-last kept
     assert torch.equal(encoded["action"], batch["action"])
+
+
+def test_a_new_policy_with_the_clearance_input_encodes_and_learns_from_the_buffer() -> None:
+    from lerobot_policy_uav.clearance import CLEARANCE_KEY
+
+    buffer = _filled_buffer(SimpleNamespace(observations="O7"))
+    torch.manual_seed(0)
+    bundle = new_policy("O7", 0.2, True, {**SMALL, "clearance_sectors": 16})
+    assert bundle.policy.config.clearance_sectors == 16
+    batch = encode_transitions(bundle, buffer.sample(16, np.random.default_rng(2)))
+    for side in ("observation", "next_observation"):
+        assert batch[side][CLEARANCE_KEY].shape == (16, 16)
+    flat = bundle.policy.actor.encoder.flat
+    before = flat.weight.detach().clone()
+    updater = SACUpdater(bundle.policy, SACHyperparameters(3e-4, 3e-4, 3e-4))
+    assert np.isfinite(updater.update(batch)["critic_loss"])
+    # The critic loss trains the shared encoder, the clearance columns of its projection too.
+    assert not torch.equal(flat.weight[:, -16:], before[:, -16:])
 
 
 @pytest.mark.skipif(not HAS_CUDA, reason="needs a CUDA GPU (none on this machine)")

@@ -55,7 +55,10 @@ OBSERVATION_SETS: dict[str, tuple[str, ...]] = {
 
 #: Velocity bound used for the observation space (m/s and rad/s); far above any commanded speed.
 VELOCITY_BOUND = 10.0
+#: Egocentric map side (cells) and cell size (m): 64 x 0.15 m = 9.6 m across, > 2 x the 4 m
+#: sensor range.
 MAP_SIZE = 64
+MAP_CELL = 0.15
 
 
 def resolve_observation_keys(observations: str | Sequence[str]) -> tuple[str, ...]:

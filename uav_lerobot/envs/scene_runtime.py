@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uav_lerobot.envs.observations import MAP_SIZE
+from uav_lerobot.envs.observations import MAP_CELL, MAP_SIZE
 from uav_lerobot.mapping.egocentric import EgocentricMapper
 from uav_lerobot.mapping.explorable import explorable_mask
 from uav_lerobot.mapping.frontier_guide import FrontierGuide
@@ -24,8 +24,6 @@ from uav_lerobot.sim.camera import RayCamera
 from uav_lerobot.sim.spec import CameraSpec, DroneSpec
 from uav_lerobot.sim.world import DroneWorld
 
-#: Egocentric map cell size (m): 64 cells x 0.15 m = 9.6 m across, > 2 x the 4 m sensor range.
-MAP_CELL = 0.15
 #: World grid resolution (m).
 GRID_RESOLUTION = 0.1
 

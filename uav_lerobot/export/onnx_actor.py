@@ -65,8 +65,11 @@ def _onboard_module(policy: Any, preprocessor: Any) -> Any:
     deterministic action, with the preprocessing of ``preprocessor`` inside."""
     import torch
     from lerobot.processor import NormalizerProcessorStep
+    from lerobot_policy_uav.clearance import CLEARANCE_KEY, occupancy_clearance
     from lerobot_policy_uav.observations import input_specs, network_shape
     from lerobot_policy_uav.processor_uav_bc import UAVObservationProcessorStep
+
+    from uav_lerobot.envs.observations import OCCUPANCY
 
     config = policy.config
     specs = input_specs(config.observations)
@@ -75,6 +78,7 @@ def _onboard_module(policy: Any, preprocessor: Any) -> Any:
     )
     encoding = next(s for s in preprocessor.steps if isinstance(s, UAVObservationProcessorStep))
     map_pool = encoding.map_pool
+    clearance_sectors = encoding.clearance_sectors
     stats = {}
     for spec in specs:
         if spec.kind == "vector":
@@ -109,6 +113,8 @@ def _onboard_module(policy: Any, preprocessor: Any) -> Any:
                     encoded = one_hot.permute(0, rank - 1, *range(1, rank - 1))
                     if network_shape(spec, map_pool) != spec.shape:  # 2x2-block fractions
                         encoded = torch.nn.functional.avg_pool2d(encoded, map_pool)
+                    if spec.env_key == OCCUPANCY and clearance_sectors:
+                        inputs[CLEARANCE_KEY] = occupancy_clearance(value, clearance_sectors)
                 elif spec.kind == "depth_line":
                     encoded = value.float() / config.depth_max_m
                 elif spec.kind == "bounded_vector":

@@ -41,6 +41,9 @@ class PolicySection:
     # thesis's); unset: the encoder's default (cnn 2, convnext_gap 1); a checkpoint brings its
     # own.
     map_pool: int | None = None
+    # A new policy's sector-clearance input from the occupancy map (0: none; 16: the nearest
+    # mapped obstacle within 1.5 m in each 22.5-degree sector); a checkpoint brings its own.
+    clearance_sectors: int = 0
     # Width of the linear projection of a new policy's 1-D inputs (0: concatenated as they
     # are, the thesis's layout); a checkpoint brings its own.
     flat_features: int = 64
@@ -214,10 +217,11 @@ class FinetuneConfig:
     progress: bool = True
 
     def check_network_and_device(self) -> None:
-        """``--policy.encoder`` names an encoder, ``--policy.map_pool`` is 1 or 2 and
-        ``--policy.device`` is there (imports the
+        """``--policy.encoder`` names an encoder, ``--policy.map_pool`` is 1 or 2,
+        ``--policy.clearance_sectors`` is 0 or >= 4 and ``--policy.device`` is there (imports the
         policy plugin and torch, so :func:`~uav_lerobot.rl.finetune.finetune` calls it first,
         before it writes anything, rather than the parser)."""
+        from lerobot_policy_uav.clearance import check_clearance_sectors
         from lerobot_policy_uav.networks import ENCODERS
         from lerobot_policy_uav.observations import check_map_pool
 
@@ -230,6 +234,10 @@ class FinetuneConfig:
                 check_map_pool(self.policy.map_pool)
             except ValueError as e:
                 raise ValueError(f"--policy.{e}") from None
+        try:
+            check_clearance_sectors(self.policy.clearance_sectors)
+        except ValueError as e:
+            raise ValueError(f"--policy.{e}") from None
         resolve_device(self.policy.device)
 
     def _check_env_scenes(self) -> None:

@@ -341,6 +341,7 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
                     {
                         "encoder": cfg.policy.encoder,
                         "map_pool": cfg.policy.map_pool,
+                        "clearance_sectors": cfg.policy.clearance_sectors,
                         "flat_features": cfg.policy.flat_features,
                         "shared_encoder": cfg.policy.shared_encoder,
                         "feature_dim": cfg.feature_dim,

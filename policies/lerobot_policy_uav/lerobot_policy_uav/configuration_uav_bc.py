@@ -45,6 +45,10 @@ class UAVBCConfig(PreTrainedConfig):
     # fractions of 2x2 blocks (2: a 32x32 input, a quarter of the size). Unset: the encoder's
     # default, 2 for cnn, 1 for convnext_gap.
     map_pool: int | None = None
+    # Sectors of the occupancy map's clearance input: the distance to the nearest mapped
+    # obstacle within 1.5 m in each of this many directions around the drone (0: no such
+    # input; 16 is a 22.5-degree resolution). lerobot_policy_uav/clearance.py.
+    clearance_sectors: int = 0
     # Features per image input out of its encoder.
     feature_dim: int = 128
     # Encoder widths: cnn, the stem's then one stride-2 conv's per further entry; convnext_gap,
@@ -136,6 +140,7 @@ class UAVBCConfig(PreTrainedConfig):
             hidden_dims=tuple(self.hidden_dims),
             flat_features=self.flat_features,
             map_pool=self.map_pool,
+            clearance_sectors=self.clearance_sectors,
         )
 
     @property

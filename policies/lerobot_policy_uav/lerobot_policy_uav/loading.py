@@ -54,6 +54,8 @@ def describe_network(config: PreTrainedConfig) -> str:
         f"encoder {getattr(config, 'encoder', '?')!r}",
         f"flat_features={getattr(config, 'flat_features', '?')}",
     ]
+    if getattr(config, "clearance_sectors", 0):
+        parts.append(f"clearance_sectors={config.clearance_sectors}")
     if hasattr(config, "shared_encoder"):
         parts.append(f"shared_encoder={config.shared_encoder}")
     return ", ".join(parts)

@@ -41,6 +41,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
+from lerobot_policy_uav.clearance import CLEARANCE_KEY, check_clearance_sectors
 from lerobot_policy_uav.observations import InputSpec, check_map_pool, input_specs, network_shape
 
 #: Image encoders by ``--policy.encoder`` name (the first is the default).
@@ -73,6 +74,7 @@ class UAVNetworkSpec:
     hidden_dims: tuple[int, ...] = (256, 128)
     flat_features: int = 64
     map_pool: int | None = None
+    clearance_sectors: int = 0
 
     def __post_init__(self) -> None:
         input_specs(self.observations)  # validates the set name
@@ -83,6 +85,7 @@ class UAVNetworkSpec:
         if self.map_pool is None:
             object.__setattr__(self, "map_pool", encoder_default(self.encoder, "map_pool"))
         check_map_pool(self.map_pool)
+        check_clearance_sectors(self.clearance_sectors)
         if self.encoder == "convnext_gap" and len(self.encoder_dims) != len(self.encoder_depths):
             raise ValueError("convnext_gap needs encoder_dims and encoder_depths equally long")
         if not self.hidden_dims:
@@ -213,8 +216,9 @@ def image_encoder(spec: UAVNetworkSpec, image: InputSpec) -> nn.Module:
 
 
 def flat_input_dim(spec: UAVNetworkSpec) -> int:
-    """Width of the flattened 1-D inputs of ``spec``'s observation set."""
-    return sum(s.flat_dim for s in input_specs(spec.observations) if not s.is_image)
+    """Width of the flattened 1-D inputs of ``spec``'s observation set (with the clearance)."""
+    own = sum(s.flat_dim for s in input_specs(spec.observations) if not s.is_image)
+    return own + spec.clearance_sectors
 
 
 def encoder_output_dim(spec: UAVNetworkSpec) -> int:
@@ -239,7 +243,8 @@ def mlp(in_dim: int, hidden_dims: Sequence[int], layer_norm: bool = False) -> nn
 
 class UAVEncoder(nn.Module):
     """Observation set -> one feature vector: image-encoder features of each class image, then
-    the flattened 1-D inputs, in :func:`~lerobot_policy_uav.observations.input_specs` order."""
+    the flattened 1-D inputs, in :func:`~lerobot_policy_uav.observations.input_specs` order,
+    then the sector clearance when ``spec.clearance_sectors`` is set."""
 
     def __init__(self, spec: UAVNetworkSpec) -> None:
         super().__init__()
@@ -262,6 +267,8 @@ class UAVEncoder(nn.Module):
         """``{dataset key: canonical tensor}`` -> ``(B, output_dim)``."""
         images = [self.images[s.env_key](inputs[s.dataset_key]) for s in self.inputs if s.is_image]
         flat = [inputs[s.dataset_key].flatten(1) for s in self.inputs if not s.is_image]
+        if self.spec.clearance_sectors:
+            flat.append(inputs[CLEARANCE_KEY])
         if self.flat is None:
             return torch.cat(images + flat, dim=1)
         return torch.cat([*images, self.flat(torch.cat(flat, dim=1))], dim=1)

@@ -17,7 +17,9 @@ canonical network inputs (:func:`encode_observation`), under the dataset keys, a
 - semantic line: one-hot float32 ``(B, 6, 64)``;
 - depth line: float32 ``(B, 64)`` divided by the sensor range (4 m);
 - velocities: float32 ``(B, 3)`` (mean/std-normalised afterwards by LeRobot's normaliser);
-- frontier guide (O7, O8): float32 ``(B, 3)`` as the env gives it, already in [-1, 1].
+- frontier guide (O7, O8): float32 ``(B, 3)`` as the env gives it, already in [-1, 1];
+- with ``clearance_sectors=S > 0``, also the occupancy map's sector clearance, float32 ``(B, S)``
+  in [0, 1] under ``observation.occupancy_clearance`` (:mod:`lerobot_policy_uav.clearance`).
 """
 
 from __future__ import annotations
@@ -32,6 +34,11 @@ from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.utils.feature_utils import dataset_to_policy_features
 from torch import Tensor
 
+from lerobot_policy_uav.clearance import (
+    CLEARANCE_KEY,
+    check_clearance_sectors,
+    occupancy_clearance,
+)
 from uav_lerobot.data.features import (
     CLASS_IMAGE_PALETTES,
     OBSERVATION_FEATURES,
@@ -245,7 +252,8 @@ def _class_ids_from_numbers(values: Tensor, spec: InputSpec) -> Tensor:
     return ids if not ids.dtype.is_floating_point else ids.to(torch.int64)
 
 
-def _encode_class_image(value: Tensor, spec: InputSpec, batched: bool, map_pool: int) -> Tensor:
+def _class_image_ids(value: Tensor, spec: InputSpec, batched: bool) -> Tensor:
+    """A class image in either encoding -> ``(B, H, W)`` integer class ids."""
     h, w = spec.shape
     rank = value.dim() - int(batched)
     if rank == 3 and tuple(value.shape[-3:]) == (3, h, w):
@@ -257,6 +265,10 @@ def _encode_class_image(value: Tensor, spec: InputSpec, batched: bool, map_pool:
             f"{spec.env_key}: expected a palette image (3, {h}, {w}) or class ids ({h}, {w}), "
             f"{'with' if batched else 'without'} a batch dimension; got {tuple(value.shape)}"
         )
+    return ids
+
+
+def _encode_class_image(ids: Tensor, spec: InputSpec, map_pool: int) -> Tensor:
     if network_shape(spec, map_pool) != spec.shape:
         return _block_fractions(ids, spec.num_classes)
     return _one_hot(ids, spec.num_classes)
@@ -285,15 +297,21 @@ def _find_input(observation: Mapping[str, Any], spec: InputSpec) -> Any:
 
 
 def encode_observation(
-    observation: Mapping[str, Any], observations: str, depth_max_m: float, map_pool: int = 1
+    observation: Mapping[str, Any],
+    observations: str,
+    depth_max_m: float,
+    map_pool: int = 1,
+    clearance_sectors: int = 0,
 ) -> dict[str, Tensor]:
     """The canonical network inputs of set ``observations`` from a dataset item/batch or an env
     observation/batch (see the module docstring), keyed by dataset feature key; ``map_pool=2``
-    gives the occupancy map as 2x2-block class fractions.
+    gives the occupancy map as 2x2-block class fractions, ``clearance_sectors=S`` adds the
+    map's ``S``-sector clearance under :data:`~lerobot_policy_uav.clearance.CLEARANCE_KEY`.
 
     Raises ``KeyError`` naming the missing input and ``ValueError`` on a shape or a value that
     fits neither encoding."""
     check_map_pool(map_pool)
+    check_clearance_sectors(clearance_sectors)
     specs = input_specs(observations)
     missing = [
         s
@@ -312,7 +330,10 @@ def encode_observation(
     for spec in specs:
         value = torch.as_tensor(_find_input(observation, spec))
         if spec.kind == "class_image":
-            encoded[spec.dataset_key] = _encode_class_image(value, spec, batched, map_pool)
+            ids = _class_image_ids(value, spec, batched)
+            encoded[spec.dataset_key] = _encode_class_image(ids, spec, map_pool)
+            if spec.env_key == OCCUPANCY and clearance_sectors:
+                encoded[CLEARANCE_KEY] = occupancy_clearance(ids, clearance_sectors)
         else:
             vector = _encode_vector(value, spec, batched)
             encoded[spec.dataset_key] = (

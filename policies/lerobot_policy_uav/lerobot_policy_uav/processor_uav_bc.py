@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import torch
-from lerobot.configs import PipelineFeatureType, PolicyFeature
+from lerobot.configs import FeatureType, PipelineFeatureType, PolicyFeature
 from lerobot.processor import (
     DeviceProcessorStep,
     NormalizerProcessorStep,
@@ -31,6 +31,7 @@ from lerobot.processor import (
 )
 from lerobot.processor.factory import make_policy_processor_pipelines
 
+from lerobot_policy_uav.clearance import CLEARANCE_KEY
 from lerobot_policy_uav.configuration_uav_bc import UAVBCConfig
 from lerobot_policy_uav.observations import encode_observation, input_specs, network_shape
 
@@ -44,16 +45,22 @@ class UAVObservationProcessorStep(ObservationProcessorStep):
     (one-hot class maps, depth line / ``depth_max_m``, velocities as float32), under the dataset
     keys; the env's alias keys (``observation.semantic``) are replaced. Other keys pass through.
     ``map_pool=2`` gives the occupancy map as 2x2-block class fractions (a processor saved
-    without the field encodes cell by cell, as it did then)."""
+    without the field encodes cell by cell, as it did then); ``clearance_sectors=S`` adds the
+    map's sector clearance (none when saved without the field)."""
 
     observations: str = "O4"
     depth_max_m: float = 4.0
     map_pool: int = 1
+    clearance_sectors: int = 0
 
     def observation(self, observation: dict[str, Any]) -> dict[str, Any]:
         """Encode the set's inputs (:func:`lerobot_policy_uav.observations.encode_observation`)."""
         encoded = encode_observation(
-            observation, self.observations, self.depth_max_m, self.map_pool
+            observation,
+            self.observations,
+            self.depth_max_m,
+            self.map_pool,
+            self.clearance_sectors,
         )
         for spec in input_specs(self.observations):
             observation.pop(spec.env_feature_key, None)
@@ -66,6 +73,7 @@ class UAVObservationProcessorStep(ObservationProcessorStep):
             "observations": self.observations,
             "depth_max_m": self.depth_max_m,
             "map_pool": self.map_pool,
+            "clearance_sectors": self.clearance_sectors,
         }
 
     def transform_features(
@@ -80,6 +88,10 @@ class UAVObservationProcessorStep(ObservationProcessorStep):
             own = network_shape(spec, self.map_pool)
             shape = (spec.num_classes, *own) if spec.num_classes else own
             observation[spec.dataset_key] = PolicyFeature(type=old.type, shape=shape)
+        if self.clearance_sectors:
+            observation[CLEARANCE_KEY] = PolicyFeature(
+                type=FeatureType.STATE, shape=(self.clearance_sectors,)
+            )
         return {**features, PipelineFeatureType.OBSERVATION: observation}
 
 
@@ -139,6 +151,7 @@ def make_uav_bc_pre_post_processors(
                 observations=config.observations,
                 depth_max_m=config.depth_max_m,
                 map_pool=config.map_pool,
+                clearance_sectors=config.clearance_sectors,
             ),
             NormalizerProcessorStep(
                 features=features,
