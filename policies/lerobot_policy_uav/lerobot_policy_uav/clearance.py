@@ -41,31 +41,33 @@ def check_clearance_sectors(sectors: int) -> None:
 @functools.lru_cache(maxsize=8)
 def clearance_table(
     sectors: int, map_size: int = MAP_SIZE, cell: float = MAP_CELL, device: str = "cpu"
-) -> tuple[int, Tensor]:
-    """``(lo, table)`` for the square window ``ids[..., lo:map_size-lo, lo:map_size-lo]`` that
-    holds the circle: ``table[k, j]`` is window cell ``j``'s distance / radius if that cell's
-    centre lies in sector ``k`` within the radius, else 1 (it can never be the minimum)."""
+) -> tuple[Tensor, Tensor]:
+    """``(cells, distances)``, both ``(sectors, K)``: the flat indices into a ``map_size`` x
+    ``map_size`` map of the cells whose centres lie in each sector within the radius, and their
+    distances / radius. Sectors with fewer than ``K`` cells are padded with distance 1 (clear:
+    never below the true minimum)."""
     check_clearance_sectors(sectors)
-    # In numpy, so that tracing (the ONNX export) sees the table as one constant.
-    half = min(map_size // 2, math.ceil(CLEARANCE_RADIUS_M / cell))
-    lo = map_size // 2 - half
-    offsets = (map_size / 2 - np.arange(lo, map_size - lo) - 0.5) * cell
+    # In numpy, so that tracing (the ONNX export) sees the tables as constants.
+    offsets = (map_size / 2 - np.arange(map_size) - 0.5) * cell
     forward, left = np.meshgrid(offsets, offsets, indexing="ij")  # by row, by column
     distance = (np.hypot(forward, left) / CLEARANCE_RADIUS_M).ravel()
     bearing = np.arctan2(left, forward).ravel()
     sector = np.round(bearing / (2 * math.pi / sectors)).astype(np.int64) % sectors
-    table = np.ones((sectors, distance.size), dtype=np.float32)
-    inside = np.flatnonzero(distance <= 1.0)
-    table[sector[inside], inside] = distance[inside]
-    return lo, torch.from_numpy(table).to(device)
+    members = [np.flatnonzero((sector == k) & (distance <= 1.0)) for k in range(sectors)]
+    width = max(len(m) for m in members)
+    cells = np.zeros((sectors, width), dtype=np.int64)
+    distances = np.ones((sectors, width), dtype=np.float32)
+    for k, m in enumerate(members):
+        cells[k, : len(m)] = m
+        distances[k, : len(m)] = distance[m]
+    return torch.from_numpy(cells).to(device), torch.from_numpy(distances).to(device)
 
 
 def occupancy_clearance(ids: Tensor, sectors: int) -> Tensor:
     """``(B, H, W)`` egocentric map class ids -> ``(B, sectors)`` float32 clearance in [0, 1]
-    (module docstring). Written with ``where`` and ``amin`` only, so it exports to ONNX."""
-    size = ids.shape[-1]
-    lo, table = clearance_table(sectors, size, MAP_CELL, str(ids.device))
-    window = ids[:, lo : size - lo, lo : size - lo].reshape(ids.shape[0], 1, -1)
-    occupied = window == int(MapClass.OCCUPIED)
-    free = torch.ones((), dtype=table.dtype, device=table.device)
-    return torch.where(occupied, table.unsqueeze(0), free).amin(dim=-1)
+    (module docstring): each sector's cells gathered, the occupied ones' least distance.
+    Written with indexing, ``where`` and ``amin`` only, so it exports to ONNX."""
+    cells, distances = clearance_table(sectors, ids.shape[-1], MAP_CELL, str(ids.device))
+    occupied = ids.reshape(ids.shape[0], -1)[:, cells] == int(MapClass.OCCUPIED)
+    clear = torch.ones((), dtype=distances.dtype, device=distances.device)
+    return torch.where(occupied, distances, clear).amin(dim=-1)
