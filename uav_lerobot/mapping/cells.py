@@ -1,6 +1,8 @@
-"""Cell codes of the world occupancy grid and classes of the egocentric map."""
+"""Cell codes of the world occupancy grid, classes of the egocentric map and its cell centres."""
 
 from enum import IntEnum
+
+import numpy as np
 
 
 class CellState(IntEnum):
@@ -29,3 +31,9 @@ MAP_CLASS_COLORS: tuple[tuple[int, int, int], ...] = (
     (235, 235, 235),  # free: near-white
     (128, 128, 128),  # unknown: grey
 )
+
+
+def crop_cell_centres(size: int, cell: float) -> np.ndarray:
+    """``(size,)`` offsets (m) from the drone of an egocentric crop's cell centres: row ``i``'s
+    centre lies ``(size/2 - i - 0.5) * cell`` ahead, column ``i``'s as far to the left."""
+    return (size / 2 - 0.5 - np.arange(size)) * cell

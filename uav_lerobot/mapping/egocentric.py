@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from uav_lerobot.mapping.cells import NUM_MAP_CLASSES, CellState, MapClass
+from uav_lerobot.mapping.cells import NUM_MAP_CLASSES, CellState, MapClass, crop_cell_centres
 from uav_lerobot.mapping.grid import GridSpec
 from uav_lerobot.mapping.kernels import gather_crop
 from uav_lerobot.sim.spec import DEFAULT_DRONE
@@ -53,7 +53,7 @@ class EgocentricMapper:
         # Sample positions are int32 fixed point in the window's frame.
         self._bits = 30 - side.bit_length()
         self._fixed_one = float(1 << self._bits)
-        centres = (size / 2 - 0.5 - np.arange(size)) * cell  # forward of rows = left of columns
+        centres = crop_cell_centres(size, cell)  # forward of rows = left of columns
         self._offsets = centres / spec.resolution * self._fixed_one  # world cells, fixed point
         half_forward, half_left = drone_half
         rows = np.flatnonzero(np.abs(centres) <= half_forward + 1e-9)

@@ -24,7 +24,7 @@ import torch
 from torch import Tensor
 
 from uav_lerobot.envs.observations import MAP_CELL, MAP_SIZE
-from uav_lerobot.mapping.cells import MapClass
+from uav_lerobot.mapping.cells import MapClass, crop_cell_centres
 
 #: The canonical-input key of the clearance vector (a derived input, not a dataset feature).
 CLEARANCE_KEY = "observation.occupancy_clearance"
@@ -48,7 +48,7 @@ def clearance_table(
     never below the true minimum)."""
     check_clearance_sectors(sectors)
     # In numpy, so that tracing (the ONNX export) sees the tables as constants.
-    offsets = (map_size / 2 - np.arange(map_size) - 0.5) * cell
+    offsets = crop_cell_centres(map_size, cell)
     forward, left = np.meshgrid(offsets, offsets, indexing="ij")  # by row, by column
     distance = (np.hypot(forward, left) / CLEARANCE_RADIUS_M).ravel()
     bearing = np.arctan2(left, forward).ravel()
