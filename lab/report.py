@@ -160,6 +160,56 @@ def _single_policy_rows(
     return rows, chart
 
 
+#: The headline's policies by their results.json labels, with the thesis's settings.
+_HEADLINE = {
+    "bc_sac": ("BC+SAC", "BC + SAC, continuous"),
+    "sac": ("SAC", "SAC, continuous"),
+    "bc": ("BC", "-"),
+    "frontier": ("frontier expert", "-"),
+    "smooth": ("smooth-turn expert", "-"),
+}
+
+
+def _headline_section(out: Path, reproduce: str) -> str:
+    """The headline stage's unshielded tables (to the goal, then past it) and whether the
+    thesis's ordering BC+SAC > SAC > BC by success rate holds; empty before its evaluation."""
+    parts = []
+    for folder, title in (
+        ("eval", "Headline: BC, SAC and BC+SAC with no shield"),
+        ("eval_past_goal", "Headline: coverage in the time limit, episodes going on past 80 %"),
+    ):
+        results = _results(out / "headline" / folder / "results.json")
+        if results is None:
+            continue
+        rows = [
+            (name, scene, results["results"][label][scene], thesis)
+            for label, (name, thesis) in _HEADLINE.items()
+            if label in results["results"]
+            for scene in results["scenes"]
+        ]
+        parts.append(_table(title, f"{reproduce} --stages=headline", "policy", "rl", rows))
+        if folder == "eval":
+            parts.append(_headline_ordering(results["overall"]))
+    return "".join(parts)
+
+
+def _headline_ordering(overall: Mapping[str, Mapping[str, Any]]) -> str:
+    """Our ordering of bc_sac, sac and bc by success rate over every test start, against the
+    thesis's BC+SAC > SAC > BC."""
+    learned = ("bc_sac", "sac", "bc")
+    if not all(label in overall for label in learned):
+        return ""
+    rate = {label: overall[label]["success_rate"] for label in learned}
+    ours = sorted(learned, key=lambda label: -rate[label])
+    strict = rate["bc_sac"] > rate["sac"] > rate["bc"]
+    shown = " > ".join(f"{_HEADLINE[label][0]} ({rate[label]:.1f} %)" for label in ours)
+    verdict = "reproduced" if strict else "not reproduced"
+    return (
+        f"Success over every test start: {shown}. The thesis's ordering BC+SAC > SAC > BC is "
+        f"{verdict}.\n\n"
+    )
+
+
 def _validation_note(sweeps: Path) -> str:
     """Which thresholds the validation sweeps chose for BC+SAC, and where their tables are."""
     rounds = [sweeps / name for name in ("held_room", "turn_steps")]
@@ -301,6 +351,7 @@ def write_report(
                 chart, sorted({r[1] for r in rows}), "Through the shield: coverage (mean +/- std)"
             ),
         )
+    parts.append(_headline_section(out, reproduce))
     times = out / "stage_times.json"
     if times.exists():
         parts.append("## Stage wall times (s)\n\n| stage | wall s |\n|---|---|\n")

@@ -19,6 +19,14 @@ outputs exist, so an interrupted run continues where it stopped):
   also ``--shield.held_turn``, then also ``--shield.turn_room`` (the README's best result),
   and both through the thresholds BC+SAC scores best with on validation floors
   (``lab/sweep_shield.py`` in two rounds, into ``OUTPUT/shielded/shield_sweep``);
+- ``headline``: the unshielded recipe of docs/results/bc_sac_O7_clearance: the smooth-turn
+  expert's flights (flipped, images dropped), BC on O7 with the sector clearance, BC+SAC with
+  those flights mixed into every batch (RLPD), LayerNorm critics, a BC term that decays to zero
+  and 3-step returns on the training floors and procedural families, and SAC from scratch on
+  the same inputs at equal env steps; each run keeps its best periodic evaluation on the
+  validation floors, and those checkpoints (labelled ``bc``, ``sac``, ``bc_sac``) are flown with
+  no shield on the test floors, once ending at the goal and once going on past it for coverage,
+  then copied into ``OUTPUT/headline/models``;
 - ``report``: markdown tables next to the thesis's figures and bar charts, in ``OUTPUT/report``.
 
 Every step is the real CLI a user would type (printed before it runs). ``stage_times.json``
@@ -73,7 +81,14 @@ BIN = Path(sys.executable).parent
 #: directory).
 REPO = Path(__file__).resolve().parents[1]
 SWEEP_SCRIPT = REPO / "lab/sweep_shield.py"
-STAGES = ("data", "ablation", "trajectories", "rl", "shielded", "report")
+STAGES = ("data", "ablation", "trajectories", "rl", "shielded", "headline", "report")
+#: The families of procedural training floors beside train_1..3 (docs/scenes.md).
+TRAINING_FAMILIES = (
+    "gen:1000-1059,gen:narrow:1000-1049,gen:warren:1000-1049,gen:corridor:1000-1049,"
+    "gen:hall:1000-1049"
+)
+#: The headline's policies, in the order they are flown, by their results.json labels.
+HEADLINE_LABELS = ("bc", "sac", "bc_sac")
 ROUND_SEP = ","
 
 
@@ -87,8 +102,8 @@ class ReproduceConfig:
     """
 
     output_dir: Path = Path("outputs/reproduce")
-    # Comma-separated stages to run (data, ablation, trajectories, rl, shielded, report) or
-    # "all".
+    # Comma-separated stages to run (data, ablation, trajectories, rl, shielded, headline,
+    # report) or "all".
     stages: str = "all"
     # full: the thesis's protocol on test_A..C x 60 starts; laptop: the same on 10 starts per
     # scene and 100k RL env steps; quick: tiny settings for a smoke run.
@@ -153,6 +168,30 @@ class ShieldedRecipe:
 
 
 @dataclass(frozen=True)
+class HeadlineRecipe:
+    """The sizes of the ``headline`` stage (docs/results/bc_sac_O7_clearance)."""
+
+    recipe: dict | str  # the smooth-turn expert's recording recipe
+    train_scenes: str
+    validation_scene: str  # the periodic evaluation that picks each run's checkpoint
+    validation_starts: int
+    bc_steps: int = 4000  # L1 BC at batch ``Preset.bc_batch``
+    rl_steps: int = 400_000
+    eval_freq: int = 50_000  # periodic evaluation (and checkpoint) every this many env steps
+    observations: str = "O7"
+    clearance_sectors: int = 16
+    bc_weight: float = 1.0
+    bc_decay_updates: int = 50_000
+    lr: float = 1e-4  # BC+SAC's actor; SAC from scratch keeps uav-finetune's 3e-4
+    critic_lr: float = 3e-4
+    temperature_init: float = 0.05  # BC+SAC's; SAC from scratch keeps the thesis's 0.2
+    n_step: int = 3
+    updates_per_step: float = 0.25
+    prefill: int = 10_000
+    critic_warmup_updates: int = 1000
+
+
+@dataclass(frozen=True)
 class Preset:
     """The sizes of one reproduction."""
 
@@ -172,6 +211,7 @@ class Preset:
     noise_copies: int
     heldout_scene: str  # uav-finetune's periodic evaluation scene
     shielded: ShieldedRecipe
+    headline: HeadlineRecipe
 
 
 _FULL = Preset(
@@ -199,6 +239,12 @@ _FULL = Preset(
         train_time_limit_s=600.0,
         eval_freq=50_000,
         eval_starts=4,
+    ),
+    headline=HeadlineRecipe(
+        recipe=str(REPO / "datasets/smooth_expert.yaml"),
+        train_scenes=f"train_1,train_2,train_3,{TRAINING_FAMILIES}",
+        validation_scene=",".join(VALIDATION_SCENES),
+        validation_starts=1,
     ),
 )
 
@@ -260,6 +306,30 @@ PRESETS: dict[str, Preset] = {
             sweep_turn_rooms="off,0",
             sweep_turn_steps="0,12",
         ),
+        headline=HeadlineRecipe(
+            recipe={
+                "description": "reproduce.py --preset=quick: two smooth-expert flights in tiny",
+                "entries": [
+                    {
+                        "scene": "tiny",
+                        "expert": "smooth",
+                        "episodes": 2,
+                        "seed": 0,
+                        "time_limit_s": 60,
+                    },
+                ],
+            },
+            train_scenes="tiny",
+            validation_scene="tiny",
+            validation_starts=1,
+            bc_steps=10,
+            rl_steps=400,
+            eval_freq=200,
+            clearance_sectors=8,
+            bc_decay_updates=10,
+            prefill=200,
+            critic_warmup_updates=2,
+        ),
     ),
 }
 
@@ -301,10 +371,16 @@ class Reproduction:
         self.record_and_augment(self.preset.recipe, self.expert_root, self.augmented_root)
 
     def record_and_augment(
-        self, recipe: dict | str, root: Path, augmented_root: Path, *augment_flags: str
+        self,
+        recipe: dict | str,
+        root: Path,
+        augmented_root: Path,
+        *augment_flags: str,
+        noise_copies: int | None = None,
     ) -> None:
         """``uav-record`` a recipe into ``root`` (a dict is written next to it as YAML), then
-        ``uav-augment`` it (flip, plus the preset's action-noise copies) into ``augmented_root``.
+        ``uav-augment`` it (flip, plus ``noise_copies`` action-noise copies, default the
+        preset's) into ``augmented_root``.
         The repo ids are ``local/<folder name>``; markers and log (``log.txt``) go beside them,
         so each recording needs its own parent folder."""
         d = root.parent
@@ -321,7 +397,7 @@ class Reproduction:
             "--resume=true",
         ]
         self.submit(Job.of(record, d / "log.txt", d / ".recorded"))
-        copies = self.preset.noise_copies
+        copies = self.preset.noise_copies if noise_copies is None else noise_copies
         noise = ["--action-noise=0.05", f"--noise-copies={copies}"] if copies else []
         augment = [
             BIN / "uav-augment",
@@ -383,15 +459,22 @@ class Reproduction:
             saves=1,
         )
 
-    def lerobot_train(self, out: Path, flags: Sequence[str], steps: int, saves: int) -> Path:
-        """``lerobot-train --policy.type=uav_bc`` with ``flags`` into ``out/train``, saving
-        ``saves`` checkpoints; resumed from the last one if a run was cut off. Its last
-        ``pretrained_model/``."""
+    def lerobot_train(
+        self,
+        out: Path,
+        flags: Sequence[str],
+        steps: int,
+        saves: int,
+        network: Sequence[str] = THESIS_NETWORK,
+    ) -> Path:
+        """``lerobot-train --policy.type=uav_bc`` with ``network`` and ``flags`` into
+        ``out/train``, saving ``saves`` checkpoints; resumed from the last one if a run was cut
+        off. Its last ``pretrained_model/``."""
         p = self.preset
         last = out / "train/checkpoints/last/pretrained_model"
         fresh = [
             "--policy.type=uav_bc",
-            *THESIS_NETWORK,
+            *network,
             *flags,
             "--dataset.use_imagenet_stats=false",
             f"--batch_size={p.bc_batch}",
@@ -453,18 +536,28 @@ class Reproduction:
         self.bcs([("O4", count) for count in self.preset.trajectory_counts])
 
     # ------------------------------------------------------------------ RL
-    def finetune(self, out: Path, flags: Sequence[str]) -> Path:
-        """``uav-finetune`` with ``flags`` into ``out/run`` on the preset's training scenes,
-        resumed if it was cut off; its last ``pretrained_model/``."""
+    def finetune(
+        self,
+        out: Path,
+        flags: Sequence[str],
+        network: Sequence[str] = (*THESIS_NETWORK, "--policy.shared_encoder=false"),
+        scenes: tuple[str, str] | None = None,
+        updates_per_step: float | None = None,
+    ) -> Path:
+        """``uav-finetune`` with ``network`` and ``flags`` into ``out/run`` on ``scenes``
+        (training, periodic evaluation; default: the preset's training scenes and held-out
+        scene) at ``updates_per_step`` (default: the preset's), resumed if it was cut off; its
+        last ``pretrained_model/``."""
         p = self.preset
+        train_scenes, eval_scene = scenes or (p.train_scenes, p.heldout_scene)
+        ratio = p.rl_updates_per_step if updates_per_step is None else updates_per_step
         finetune = [
             BIN / "uav-finetune",
-            *THESIS_NETWORK,
-            "--policy.shared_encoder=false",
+            *network,
             *flags,
-            f"--env.scene={p.train_scenes}",
-            f"--updates_per_step={p.rl_updates_per_step}",
-            f"--eval.scene={p.heldout_scene}",
+            f"--env.scene={train_scenes}",
+            f"--updates_per_step={ratio}",
+            f"--eval.scene={eval_scene}",
             f"--threads={self.cfg.workers}",
             "--progress=false",
             f"--output_dir={out / 'run'}",
@@ -602,6 +695,85 @@ class Reproduction:
             out / "learning_curves.png",
         )
 
+    # ------------------------------------------------------------------ headline
+    def headline(self) -> None:
+        """The unshielded recipe: BC on the smooth expert's flights (O7 + sector clearance),
+        BC+SAC from it with those flights as demonstrations, SAC from scratch on the same inputs
+        at equal env steps; each run's best validation checkpoint flown on the test floors with
+        no shield (to the goal, then past it), and copied into ``OUTPUT/headline/models``."""
+        r = self.preset.headline
+        out = self.out / "headline"
+        data = out / "data"
+        # Flipped only: the smooth expert's labels are what BC is to fit (docs/smooth_expert.md).
+        self.record_and_augment(r.recipe, data / "smooth", data / "smooth_aug", noise_copies=0)
+        demos = self.drop_images(data / "smooth_aug", data / "smooth_lines")
+        bc = self.lerobot_train(
+            out / "bc",
+            [
+                f"--policy.observations={r.observations}",
+                f"--policy.clearance_sectors={r.clearance_sectors}",
+                f"--dataset.repo_id=local/{demos.name}",
+                f"--dataset.root={demos}",
+            ],
+            r.bc_steps,
+            saves=1,
+            network=(),  # uav_bc's default network
+        )
+        common = [
+            f"--steps={r.rl_steps}",
+            f"--env.time_limit_s={self.preset.time_limit_s}",
+            f"--eval.time_limit_s={self.preset.time_limit_s}",
+            f"--prefill={r.prefill}",
+            f"--n_step={r.n_step}",
+            "--policy.critic_layer_norm=true",
+            f"--eval.starts={r.validation_starts}",
+            f"--eval.freq={r.eval_freq}",
+            f"--save_freq={r.eval_freq}",
+            "--save_buffer=false",
+            f"--log_freq={max(r.rl_steps // 100, 1)}",
+        ]
+        scenes = (r.train_scenes, r.validation_scene)
+        with self.together():
+            bc_sac = self.finetune(
+                out / "bc_sac",
+                [
+                    f"--policy.path={bc}",
+                    f"--offline.repo_id=local/{demos.name}",
+                    f"--offline.root={demos}",
+                    f"--offline.bc_weight={r.bc_weight}",
+                    f"--offline.bc_decay_updates={r.bc_decay_updates}",
+                    f"--lr={r.lr}",
+                    f"--critic_lr={r.critic_lr}",
+                    f"--temperature_init={r.temperature_init}",
+                    f"--critic_warmup_updates={r.critic_warmup_updates}",
+                    *common,
+                ],
+                network=(),
+                scenes=scenes,
+                updates_per_step=r.updates_per_step,
+            )
+            sac = self.finetune(
+                out / "sac",
+                [
+                    "--from_scratch=true",
+                    f"--observations={r.observations}",
+                    f"--policy.clearance_sectors={r.clearance_sectors}",
+                    *common,
+                ],
+                network=(),
+                scenes=scenes,
+                updates_per_step=r.updates_per_step,
+            )
+        # Each run's checkpoint with the best periodic evaluation on the validation floors.
+        models = dict(zip(HEADLINE_LABELS, (bc, best_of(sac), best_of(bc_sac)), strict=True))
+        flown = ["--policy=frontier,smooth"]
+        for label, model in models.items():
+            flown += [f"--policy.path={model}", f"--label={label}"]
+        with self.together():
+            self.evaluate(out / "eval", flown)
+            self.evaluate(out / "eval_past_goal", [*flown, "--continue_past_goal=true"])
+        copy_models(models, out / "models")
+
     def choose_shield(self, policy: Path, out: Path) -> ShieldSetting:
         """The shield's thresholds for ``policy``, chosen on the validation floors by
         ``lab/sweep_shield.py`` in two rounds: held turn x room to turn at the recipe's
@@ -681,6 +853,19 @@ class Reproduction:
             preset=self.cfg.preset,
             starts_per_scene=p.eval_starts,
         )
+
+
+def best_of(last: Path) -> Path:
+    """The ``pretrained_model/`` of the best periodic evaluation of the uav-finetune run whose
+    last one is ``last`` (``checkpoints/last/pretrained_model``)."""
+    return last.parents[1] / "best" / last.name
+
+
+def copy_models(models: dict[str, Path], out: Path) -> None:
+    """Copy each ``{label: pretrained_model/}`` into ``out/<label>`` (what ``models/`` holds:
+    config, weights and processors, no optimizer or training state)."""
+    for label, model in models.items():
+        shutil.copytree(model.resolve(), out / label, dirs_exist_ok=True)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -67,3 +67,40 @@ def test_no_ordering_without_three_settings_on_the_thesis_scenes(tmp_path: Path)
 
     assert "| O1 | tiny | 10.0 ± 1.0 |" in report
     assert "Ordered by mean coverage" not in report
+
+
+def _write_headline_eval(path: Path, success: Mapping[str, float]) -> None:
+    """A ``uav-eval`` results.json of the headline's policies (labels) on test_A..C, each with
+    ``success[label]`` as its success rate on every floor and overall."""
+    summary = {"coverage_mean": 70.0, "coverage_std": 1.0, "time_mean": 900.0, "time_std": 10.0}
+    summary |= {"collision_rate": 10.0}
+    scenes = ["test_A", "test_B", "test_C"]
+    results = {
+        label: {scene: {**summary, "success_rate": rate} for scene in scenes}
+        for label, rate in success.items()
+    }
+    overall = {label: {**summary, "success_rate": rate} for label, rate in success.items()}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({"scenes": scenes, "results": results, "overall": overall}))
+
+
+def test_the_headline_section_says_whether_the_thesis_ordering_holds(tmp_path: Path) -> None:
+    eval_json = tmp_path / "headline/eval/results.json"
+    _write_headline_eval(eval_json, {"frontier": 90.0, "bc": 5.0, "sac": 40.0, "bc_sac": 80.0})
+    _write_headline_eval(tmp_path / "headline/eval_past_goal/results.json", {"bc_sac": 0.0})
+    report = write_report(tmp_path, [], 20, [], tmp_path / "bc/O4_n30").read_text()
+    headline = report[report.index("## Headline: BC, SAC") :]
+    thesis = next(r for r in THESIS["rl"] if r["setting"] == "BC + SAC, continuous")
+    row = f"| BC+SAC | test_{thesis['scene']} | 70.0 ± 1.0 | 900 ± 10 | 10.0 | 80.0 | "
+    assert row + f"{thesis['coverage'][0]:.1f}" in headline
+    assert "| frontier expert | test_A |" in headline and "| BC | test_C |" in headline
+    assert (
+        "Success over every test start: BC+SAC (80.0 %) > SAC (40.0 %) > BC (5.0 %). "
+        "The thesis's ordering BC+SAC > SAC > BC is reproduced." in headline
+    )
+    assert "going on past 80 %" in headline and "--stages=headline" in headline
+
+    _write_headline_eval(eval_json, {"bc": 5.0, "sac": 80.0, "bc_sac": 40.0})
+    report = write_report(tmp_path, [], 20, [], tmp_path / "bc/O4_n30").read_text()
+    assert "SAC (80.0 %) > BC+SAC (40.0 %) > BC (5.0 %)" in report
+    assert "BC+SAC > SAC > BC is not reproduced." in report

@@ -196,6 +196,70 @@ def test_the_shielded_stage_chooses_its_shield_on_validation_floors_for_the_test
     )
 
 
+def test_the_headline_stage_flies_each_runs_validation_best_with_no_shield(
+    tmp_path: Path, commands: list[list[str]], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    out = tmp_path / "headline"
+    bc = out / "bc/train/checkpoints/last/pretrained_model"
+    sac = out / "sac/run/checkpoints/best/pretrained_model"
+    bc_sac = out / "bc_sac/run/checkpoints/best/pretrained_model"
+    record = jobs.run_command
+
+    def train(job: Job) -> None:  # recorded, not run: leave the model the tool would leave
+        record(job)
+        if job.tool in ("lerobot-train", "uav-finetune"):
+            for model in (bc, sac, bc_sac):
+                model.mkdir(parents=True, exist_ok=True)
+                (model / "config.json").write_text(str(model))
+
+    monkeypatch.setattr(jobs, "run_command", train)
+    Reproduction(ReproduceConfig(output_dir=tmp_path, preset="full")).headline()
+    by_tool: dict[str, list[list[str]]] = {}
+    for c in commands:
+        by_tool.setdefault(Path(c[0]).name, []).append(c[1:])
+    recipe = reproduce.REPO / "datasets/smooth_expert.yaml"
+    assert by_tool["uav-record"] == [[f"--recipe={recipe}", *by_tool["uav-record"][0][1:]]]
+    assert "--flip=true" in by_tool["uav-augment"][0]
+    assert not any("noise" in flag for flag in by_tool["uav-augment"][0])
+    (bc_train,) = by_tool["lerobot-train"]
+    assert {"--policy.observations=O7", "--policy.clearance_sectors=16", "--steps=4000"} <= set(
+        bc_train
+    )
+    assert not set(reproduce.THESIS_NETWORK) & set(bc_train)  # uav_bc's default network
+    assert f"--dataset.root={out / 'data/smooth_lines'}" in bc_train
+    finetunes = {
+        Path(c[-1].removeprefix("--output_dir=")).parent.name: c for c in by_tool["uav-finetune"]
+    }
+    both = {
+        "--steps=400000",
+        "--n_step=3",
+        "--policy.critic_layer_norm=true",
+        "--updates_per_step=0.25",
+        f"--eval.scene={','.join(VALIDATION_SCENES)}",  # checkpoints chosen off the test floors
+        f"--env.scene=train_1,train_2,train_3,{reproduce.TRAINING_FAMILIES}",
+        "--save_buffer=false",
+    }
+    assert both <= set(finetunes["bc_sac"]) and both <= set(finetunes["sac"])
+    assert {
+        f"--policy.path={bc.parents[3] / 'train/checkpoints/last/pretrained_model'}",
+        "--offline.bc_decay_updates=50000",
+        "--lr=0.0001",
+    } <= set(finetunes["bc_sac"])
+    assert {"--from_scratch=true", "--observations=O7", "--policy.clearance_sectors=16"} <= set(
+        finetunes["sac"]
+    )
+    evals = {Path(c[-1].removeprefix("--output_dir=")).name: c for c in by_tool["uav-eval"]}
+    flown = [f"--policy.path={bc}", "--label=bc", f"--policy.path={sac}", "--label=sac"]
+    flown += [f"--policy.path={bc_sac}", "--label=bc_sac"]
+    assert evals["eval"][:7] == ["--policy=frontier,smooth", *flown]
+    assert evals["eval_past_goal"][:8] == [*evals["eval"][:7], "--continue_past_goal=true"]
+    for flags in evals.values():
+        assert "--scene=test_A,test_B,test_C" in flags and "--time_limit_s=1500.0" in flags
+        assert not any(flag.startswith("--shield") for flag in flags)
+    for label, model in (("bc", bc), ("sac", sac), ("bc_sac", bc_sac)):
+        assert (out / "models" / label / "config.json").read_text() == str(model)
+
+
 @pytest.mark.parametrize("seed", [None, 7])
 def test_a_training_seed_reaches_every_training_run_and_only_those(
     tmp_path: Path, commands: list[list[str]], seed: int | None
@@ -283,14 +347,22 @@ def _read_cmdline(path: Path) -> str:
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(1200)  # ~7 min alone; every stage's real CLIs, so twice that under load
+@pytest.mark.timeout(1800)  # ~11 min beside two trainings: every stage's real CLIs
 def test_quick_reproduction_runs_every_stage_then_skips_them(tmp_path: Path, capsys) -> None:
     out = tmp_path / "repro"
     assert main(["--preset=quick", f"--output_dir={out}", "--workers=1"]) == 0
     first = capsys.readouterr().out
     assert first.count("$ ") >= 10  # every CLI printed before it ran
     times = json.loads((out / "stage_times.json").read_text())
-    assert list(times) == ["data", "ablation", "trajectories", "rl", "shielded", "report"]
+    assert list(times) == [
+        "data",
+        "ablation",
+        "trajectories",
+        "rl",
+        "shielded",
+        "headline",
+        "report",
+    ]
     report = (out / "report" / "report.md").read_text()
     headings = ("## Ablation", "## Trajectories", "## RL", "## Shielded", "## Stage wall times")
     for heading in headings:
@@ -328,6 +400,14 @@ def test_quick_reproduction_runs_every_stage_then_skips_them(tmp_path: Path, cap
     for curves in ("rl", "shielded"):
         assert (out / curves / "learning_curves.png").stat().st_size > 10_000
     _check_shielded_recipe(out / "shielded")
+    headline = report[report.index("## Headline") :]
+    for policy in ("BC+SAC", "SAC", "BC", "frontier expert", "smooth-turn expert"):
+        assert f"| {policy} | tiny |" in headline, policy
+    assert "## Headline: coverage in the time limit, episodes going on past 80 %" in headline
+    assert "The thesis's ordering BC+SAC > SAC > BC is" in headline
+    for label in ("bc", "sac", "bc_sac"):  # what models/ holds: no optimizer or training state
+        names = {p.name for p in (out / "headline/models" / label).iterdir()}
+        assert {"config.json", "model.safetensors", "policy_preprocessor.json"} <= names
     # The ablation's O4 run at 2 trajectories is the trajectory study's n=2 run: trained once.
     assert sorted(p.name for p in (out / "bc").iterdir()) == ["O1_n02", "O4_n01", "O4_n02"]
 
