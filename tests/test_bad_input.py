@@ -65,6 +65,7 @@ CASES = [
     Case("uav-eval", ("--workers=0", *EVAL), "--workers must be >= 1", ("out",)),
     Case("uav-eval", ("--time-limit-s=0", *EVAL), "--time_limit_s must be > 0", ("out",)),
     Case("uav-eval", ("--controller=x", *EVAL), "--controller must be one of"),
+    Case("uav-eval", ("--hull=sphere", *EVAL), "--hull must be one of box, cylinder, got"),
     Case("uav-eval", ("--observations=O9", *EVAL), "unknown observation set"),
     Case("uav-eval", ("--policy.path={tmp}/none", *EVAL), "is not a directory", ("out",)),
     Case(
@@ -104,6 +105,7 @@ CASES = [
     Case("uav-finetune", ("--shield.margin=-1", *TUNE), "--shield.margin must be >= 0", ("out",)),
     Case("uav-finetune", ("--shield.turn_room=0.05", *TUNE), "give --shield.margin too"),
     Case("uav-finetune", ("--env.shield_weight=-1", *TUNE), "--env.shield_weight must be >= 0"),
+    Case("uav-finetune", ("--env.hull=ball", *TUNE), "--env.hull must be one of box, cylinder"),
     Case("uav-finetune", ("--output_dir={tmp}/out",), "needs --policy.path", ("out",)),
     Case("uav-finetune", ("--steps=abc", *TUNE), "--steps: Couldn't parse 'abc' into an int"),
     Case(

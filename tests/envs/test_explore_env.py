@@ -15,6 +15,7 @@ from uav_lerobot.envs.explore_env import ExploreEnv
 from uav_lerobot.envs.observations import ALL_KEYS, resolve_observation_keys
 from uav_lerobot.envs.rewards import RewardWeights
 from uav_lerobot.mapping.frontier_guide import FrontierGuide
+from uav_lerobot.sim.spec import DroneSpec
 
 
 @pytest.mark.parametrize("controller", ["ideal", "quadrotor"])
@@ -105,6 +106,21 @@ def test_collision_terminates_with_the_collision_penalty() -> None:
     assert terminated and not truncated and info["collided"] and not info["is_success"]
     assert info["reward_collision"] == -100.0
     assert reward == pytest.approx(sum(v for k, v in info.items() if k.startswith("reward_")))
+
+
+def test_the_cylinder_hull_turns_in_place_where_the_box_hits_the_wall() -> None:
+    # 0.32 m from the west wall's inner face (x = 0.06): beyond the cylinder's 0.275 m, inside the
+    # box's 0.389 m corner radius.
+    ended = {}
+    for hull in ("box", "cylinder"):
+        env = ExploreEnv(scene="tiny", spawn=(0.38, 2.5, 0.0), drone=DroneSpec(hull=hull))
+        env.reset(seed=0)
+        for _ in range(26):  # a full turn and more at 1 rad/s
+            *_, terminated, _, info = env.step(np.array([0.0, 1.0], np.float32))
+            if terminated:
+                break
+        ended[hull] = info["collided"]
+    assert ended == {"box": True, "cylinder": False}
 
 
 def test_idle_penalty_and_new_cells_reward() -> None:

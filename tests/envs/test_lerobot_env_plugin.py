@@ -19,6 +19,7 @@ from lerobot_env_uav.wrappers import evaluation_schedule
 from uav_lerobot.data.features import ACTION_KEY, OBSERVATION_FEATURES, dataset_features
 from uav_lerobot.data.recorder import DEFAULT_TASK
 from uav_lerobot.envs import ENV_ID, MAX_EPISODE_STEPS, OBSERVATION_SETS, resolve_observation_keys
+from uav_lerobot.sim.spec import DroneSpec
 
 SETS = sorted(OBSERVATION_SETS)
 #: Batched shape (2 envs) of each dataset key as the policy receives it from the env.
@@ -68,6 +69,7 @@ def test_registered_type_and_defaults() -> None:
         "scene": "test_A",
         "observations": "O4",
         "controller": "ideal",
+        "drone": DroneSpec(hull="box"),
         "spawn": "train",
         "time_limit_s": 1500.0,
         "render_mode": "rgb_array",
@@ -107,6 +109,7 @@ def test_cli_parses_spawn(arg: str, spawn: int | str) -> None:
         ({"spawn": "random"}, "spawn"),
         ({"spawn": -1}, "start index"),
         ({"controller": "rocket"}, "controller"),
+        ({"hull": "sphere"}, "hull must be one of"),
         ({"observations": "O9"}, "observation set"),
         ({"fps": 30}, "fps"),
         ({"time_limit_s": 0.0}, "time_limit_s"),

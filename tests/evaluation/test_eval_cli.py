@@ -112,6 +112,12 @@ def test_plan_spreads_fewer_starts_and_labels_policies(tmp_path):
     assert plan.jobs[0].policy_index == 0 and plan.jobs[-1].policy_index == 1
 
 
+def test_the_hull_reaches_the_workers(tmp_path):
+    cfg = EvalConfig(policy=PolicyArgs(name="random"), hull="cylinder", output_dir=str(tmp_path))
+    assert plan_evaluation(cfg).run_settings().hull == "cylinder"
+    assert EvalConfig().hull == "box"
+
+
 def test_shield_wraps_every_policy_and_marks_its_label(tmp_path):
     cfg = EvalConfig(
         policy=PolicyArgs(name="random,window_frontier"),

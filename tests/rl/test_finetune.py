@@ -352,6 +352,24 @@ def test_the_periodic_evaluation_flies_the_starts_uav_eval_flies(untrained_polic
     assert flown == [("tiny", i) for i in plan.starts["tiny"]] == [("tiny", i) for i in (0, 4, 7)]
 
 
+def test_the_hull_reaches_the_training_and_the_evaluation_envs(untrained_policy, monkeypatch):
+    from uav_lerobot.rl import evaluate as periodic
+    from uav_lerobot.rl.finetune import _env_kwargs
+
+    cfg = cli.parse_config([*_args(Path("unused")), "--env.hull=cylinder"])
+    assert _env_kwargs(cfg, "O4")["drone"].hull == "cylinder"
+    hulls: list[str] = []
+    make_env = periodic.make_env
+
+    def spy(kwargs, wrappers=()):
+        hulls.append(kwargs["drone"].hull)
+        return make_env(kwargs, wrappers)
+
+    monkeypatch.setattr(periodic, "make_env", spy)
+    evaluate(untrained_policy, "tiny", starts=1, time_limit_s=0.5, hull=cfg.env.hull)
+    assert hulls == ["cylinder"]
+
+
 def test_the_periodic_evaluation_averages_every_episode_of_several_scenes(
     untrained_policy, monkeypatch
 ) -> None:

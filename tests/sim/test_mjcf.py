@@ -21,7 +21,7 @@ from uav_lerobot.scenes.mjcf import (
 )
 from uav_lerobot.scenes.schema import FloorPlan, load_floor_plan
 from uav_lerobot.scenes.semantics import SemanticClass
-from uav_lerobot.sim.spec import DEFAULT_DRONE
+from uav_lerobot.sim.spec import DEFAULT_DRONE, DroneSpec
 from uav_lerobot.sim.world import DroneWorld
 
 TINY = Path(uav_lerobot.scenes.__file__).parent / "data/tiny.yaml"
@@ -77,6 +77,23 @@ def test_drone_physical_properties(plan: FloorPlan) -> None:
         x, y, _ = m.geom_pos[disc]
         radius = m.geom_size[disc, 0]
         assert abs(x) + radius <= half_x and abs(y) + radius <= half_y
+
+
+def test_the_hull_is_the_drones_and_each_drone_compiles_its_own_scene(plan: FloorPlan) -> None:
+    box = compile_scene(plan)
+    cylinder = compile_scene(plan, DroneSpec(hull="cylinder"))
+    assert cylinder is not box and compile_scene(plan, DroneSpec(hull="cylinder")) is cylinder
+    for scene, geom_type, size in (
+        (box, mujoco.mjtGeom.mjGEOM_BOX, DEFAULT_DRONE.half_size),
+        (cylinder, mujoco.mjtGeom.mjGEOM_CYLINDER, (0.275, 0.05, 0.0)),
+    ):
+        hull = mujoco.mj_name2id(scene.model, mujoco.mjtObj.mjOBJ_GEOM, "drone_hull")
+        assert scene.model.geom_type[hull] == geom_type
+        np.testing.assert_allclose(scene.model.geom_size[hull], size)
+    with pytest.raises(ValueError, match="hull must be one of box, cylinder"):
+        DroneSpec(hull="sphere")
+    with pytest.raises(ValueError, match="square footprint"):
+        DroneSpec(size=(0.6, 0.4, 0.1), hull="cylinder")
 
 
 def test_collision_filter(plan: FloorPlan) -> None:

@@ -13,7 +13,7 @@ import uav_lerobot.scenes
 from uav_lerobot.scenes.mjcf import CompiledScene, compile_scene
 from uav_lerobot.scenes.schema import load_floor_plan, parse_floor_plan
 from uav_lerobot.sim.controllers import IdealController, has_penetrating_contact, unicycle_arc
-from uav_lerobot.sim.spec import DEFAULT_CLOCK, DEFAULT_DRONE, SimClock
+from uav_lerobot.sim.spec import DEFAULT_CLOCK, DEFAULT_DRONE, DroneSpec, SimClock
 from uav_lerobot.sim.world import DroneWorld
 
 TINY = Path(uav_lerobot.scenes.__file__).parent / "data/tiny.yaml"
@@ -135,6 +135,30 @@ def test_no_tunnelling_through_partition(box_room: CompiledScene) -> None:
         for _ in range(20):
             world.step(1.0, 1.0)
             assert side * (world.pose[0] - 3.0) > 0.0
+
+
+def test_only_the_box_hulls_corners_hit_a_wall_in_a_turn_in_place() -> None:
+    """0.30 m from the east wall's face: a turn in place swings the box's corners (0.389 m) into
+    it, the inscribed cylinder (0.275 m) turns freely; both stop at the same face head-on."""
+    plan = parse_floor_plan(
+        {
+            "name": "hull_room",
+            "split": "dev",
+            "rooms": [{"id": "r", "kind": "room", "rect": [0, 0, 6, 4]}],
+        }
+    )
+    face = 6.0 - WALL_HALF
+    hits = {}
+    for hull in ("box", "cylinder"):
+        scene = compile_scene(plan, DroneSpec(hull=hull))
+        world = DroneWorld(scene, drone=DroneSpec(hull=hull))
+        world.reset(face - 0.30, 2.0, 0.0)
+        hits[hull] = any(world.step(0.0, 1.0) for _ in range(int(2 * math.pi / 0.25) + 1))
+        world.reset(face - HALF - 0.25 + 1e-3, 2.0, 0.0)  # 1 mm short of the face after a step
+        assert world.step(1.0, 0.0) is True
+        world.reset(face - HALF - 0.25 - 1e-3, 2.0, 0.0)
+        assert world.step(1.0, 0.0) is False
+    assert hits == {"box": True, "cylinder": False}
 
 
 def test_parallel_flight_near_wall_is_free(box_room: CompiledScene) -> None:

@@ -67,7 +67,7 @@ def scene_runtime_factory(
 
     def make(name: str) -> SceneRuntime:
         plan = load_scene(name)
-        compiled = compile_scene(plan)
+        compiled = compile_scene(plan, drone)
         spec = GridSpec.for_plan(plan, resolution=GRID_RESOLUTION)
         explorable = explorable_mask(plan, spec, flight_height=drone.flight_height)
         rects = np.array([s.rect.as_list() for s in plan.rooms], dtype=np.float64)

@@ -16,6 +16,7 @@ from uav_lerobot.experts.shield import ShieldConfig
 from uav_lerobot.ray_cluster import RayArgs, check_backend
 from uav_lerobot.scenes.catalog import TEST_SCENES, load_scene, scene_list
 from uav_lerobot.scenes.spawns import evaluation_start_indices
+from uav_lerobot.sim.spec import HULLS
 
 CONTROLLERS = ("ideal", "quadrotor")
 
@@ -66,6 +67,9 @@ class EvalConfig:
     observations: str | None = None
     # Flight controller: ideal (kinematic, the thesis's) or quadrotor (dynamic).
     controller: str = "ideal"
+    # The drone's collision hull: box (the whole 0.55 x 0.55 x 0.10 m envelope, the default) or
+    # cylinder (the 0.55 m disc inscribed in it, no corners; docs/simulator.md).
+    hull: str = "box"
     # Episode time limit (s of sim time).
     time_limit_s: float = TIME_LIMIT_S
     # Fly on past the goal (coverage 0.8, the thesis's success) until a collision or the time
@@ -142,6 +146,7 @@ class EvalPlan:
             policies=self.policies,
             scene_files=tuple(self.scene_files.items()),
             controller=c.controller,
+            hull=c.hull,
             time_limit_s=c.time_limit_s,
             coverage_times=self.coverage_times,
             seed=c.seed,
@@ -182,6 +187,8 @@ def plan_evaluation(cfg: EvalConfig) -> EvalPlan:
         raise ValueError(
             f"--controller must be one of {', '.join(CONTROLLERS)}, got {cfg.controller!r}"
         )
+    if cfg.hull not in HULLS:
+        raise ValueError(f"--hull must be one of {', '.join(HULLS)}, got {cfg.hull!r}")
     if cfg.record_root is not None and cfg.record_repo_id is None:
         raise ValueError("--record_root needs --record_repo_id")
     if cfg.resume and cfg.output_dir is None:

@@ -248,7 +248,7 @@ def markdown_report(result: EvaluationResult) -> str:
         "",
         f"Policies: {', '.join(p.name for p in plan.policies)}. Scenes: {', '.join(plan.scenes)}. "
         f"Starts per scene: {n_starts}. Time limit {c.time_limit_s:g} s, controller "
-        f"{c.controller}, seed {c.seed}. {len(result.records)} episodes in "
+        f"{c.controller}, {c.hull} hull, seed {c.seed}. {len(result.records)} episodes in "
         f"{result.wall_time_s:.0f} s wall time.",
         "",
     ]

@@ -30,7 +30,7 @@ from uav_lerobot.evaluation.visitation import PackedMask, observed_mask, swept_m
 from uav_lerobot.experts.shield import ShieldConfig
 from uav_lerobot.experts.shield_wrapper import ShieldWrapper
 from uav_lerobot.mapping.grid import GridSpec
-from uav_lerobot.sim.spec import DEFAULT_DRONE
+from uav_lerobot.sim.spec import DEFAULT_DRONE, DroneSpec
 
 
 @dataclass(frozen=True)
@@ -51,6 +51,7 @@ class RunSettings:
     # here loads from its name.
     scene_files: tuple[tuple[str, str], ...] = ()
     controller: str = "ideal"
+    hull: str = "box"  # the drone's collision hull (DroneSpec.hull)
     time_limit_s: float = TIME_LIMIT_S
     coverage_times: tuple[float, ...] = (TIME_LIMIT_S,)
     seed: int = 0
@@ -203,6 +204,7 @@ class EpisodeWorker:
                 scene=self.settings.scene_file(scene),
                 observations=observations,
                 controller=self.settings.controller,
+                drone=DroneSpec(hull=self.settings.hull),
                 reward_weights=RewardWeights(continue_past_goal=self.settings.continue_past_goal),
                 time_limit_s=self.settings.time_limit_s,
             )
@@ -227,6 +229,7 @@ class EpisodeWorker:
                 "expert": spec.name,
                 "mode": spec.mode,
                 "controller": s.controller,
+                "hull": s.hull,
                 "source": "uav-eval",
                 "start_index": job.start_index,
             }

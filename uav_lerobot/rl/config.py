@@ -20,6 +20,7 @@ from uav_lerobot.envs.observations import OBSERVATION_SETS
 from uav_lerobot.envs.registration import TIME_LIMIT_S
 from uav_lerobot.experts.shield import ShieldConfig
 from uav_lerobot.experts.shield_wrapper import SHIELD_PENALTY
+from uav_lerobot.sim.spec import HULLS
 
 FINETUNE_LR, FINETUNE_TEMPERATURE = 1e-5, 0.01
 SCRATCH_LR, SCRATCH_TEMPERATURE = 3e-4, 0.2
@@ -89,6 +90,9 @@ class EnvSection:
     scene: str = "train_1,train_2,train_3"
     # ideal | quadrotor
     controller: str = "ideal"
+    # The drone's collision hull: box (the whole 0.55 x 0.55 x 0.10 m envelope) or cylinder
+    # (the 0.55 m disc inscribed in it, no corners); training and periodic-evaluation envs.
+    hull: str = "box"
     # Episode time limit (s of sim time).
     time_limit_s: float = TIME_LIMIT_S
     # Reward weight of the shield term: minus this times how far (L1) the shield moved the
@@ -289,6 +293,8 @@ class FinetuneConfig:
         for name, value in positive.items():
             if value <= 0:
                 raise ValueError(f"--{name} must be > 0, got {value}")
+        if self.env.hull not in HULLS:
+            raise ValueError(f"--env.hull must be one of {', '.join(HULLS)}, got {self.env.hull!r}")
         if self.prefill < 0 or self.critic_warmup_updates < 0:
             raise ValueError("--prefill and --critic_warmup_updates must be >= 0")
         for name in ("lr", "critic_lr", "temperature_lr"):

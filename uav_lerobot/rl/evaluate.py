@@ -12,6 +12,7 @@ from uav_lerobot.envs.vector import Wrapper, make_env
 from uav_lerobot.rl.policy import PolicyBundle, act
 from uav_lerobot.scenes.catalog import scene_info, scene_list
 from uav_lerobot.scenes.spawns import evaluation_start_indices
+from uav_lerobot.sim.spec import DroneSpec
 
 
 @dataclass(frozen=True)
@@ -50,12 +51,14 @@ def evaluate(
     time_limit_s: float = TIME_LIMIT_S,
     controller: str = "ideal",
     wrappers: Sequence[Wrapper] = (),
+    hull: str = "box",
 ) -> EvaluationResult:
     """Fly the deterministic policy from ``starts`` evaluation starts of each of the
     comma-separated scenes ``scene`` (the evenly spread ones ``uav-eval --starts`` flies), all
     episodes stepped together (one batched forward pass per step); the result averages every
-    episode. ``controller`` and ``wrappers`` (the footprint shield with its reward weight) are
-    the training envs' own, so the evaluation flies the env the policy learns in."""
+    episode. ``controller``, ``wrappers`` (the footprint shield with its reward weight) and
+    ``hull`` (the drone's collision hull) are the training envs' own, so the evaluation flies
+    the env the policy learns in."""
     scenes = scene_list(scene)
     if not scenes:
         raise ValueError(f"no evaluation scene in {scene!r}")
@@ -70,6 +73,7 @@ def evaluate(
                 "scene": name,
                 "observations": bundle.observations,
                 "controller": controller,
+                "drone": DroneSpec(hull=hull),
                 "spawn": i,
                 "time_limit_s": time_limit_s,
             },

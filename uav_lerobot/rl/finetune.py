@@ -53,6 +53,7 @@ from uav_lerobot.rl.policy import (
     velocity_statistics,
 )
 from uav_lerobot.rl.sac import SACHyperparameters, SACUpdater
+from uav_lerobot.sim.spec import DroneSpec
 
 log = logging.getLogger(__name__)
 
@@ -138,6 +139,7 @@ def _env_kwargs(cfg: FinetuneConfig, observations: str) -> dict[str, Any]:
         "scene": cfg.env.scene,
         "observations": observations,
         "controller": cfg.env.controller,
+        "drone": DroneSpec(hull=cfg.env.hull),
         "spawn": "train",
         "time_limit_s": cfg.env.time_limit_s,
     }
@@ -398,6 +400,7 @@ def finetune(cfg: FinetuneConfig) -> FinetuneResult:
                     cfg.eval.time_limit_s,
                     cfg.env.controller,
                     _env_wrappers(cfg),
+                    cfg.env.hull,
                 )
                 row = result.row(counters["env_steps"])
                 append_row(evals_csv, row, EVAL_COLUMNS)

@@ -3,8 +3,10 @@
 :func:`build_mjcf` writes a clean, commented MJCF document in the spirit of MuJoCo Menagerie:
 one ``<default>`` class per semantic class, a static world made of the boxes of
 :func:`~uav_lerobot.scenes.geometry.scene_boxes` (geoms named after ``Box.name``), and the drone,
-a free body whose single collision box covers the 0.55 x 0.55 x 0.10 m Iris envelope, with
-visual-only arms and rotors, four rotor sites driven by thrust actuators and a camera site.
+a free body whose single collision hull (a box filling the 0.55 x 0.55 x 0.10 m Iris envelope,
+or the cylinder inscribed in it: :data:`~uav_lerobot.sim.spec.HULLS`) is the only part that
+collides, with visual-only arms and rotors, four rotor sites driven by thrust actuators and a
+camera site.
 
 Collision filtering: scene geoms have ``contype=1 conaffinity=0`` and the drone hull
 ``contype=0 conaffinity=1``, so drone-vs-world pairs collide and world-vs-world pairs are never
@@ -80,13 +82,13 @@ def _drone_xml(drone: DroneSpec) -> list[str]:
     rotors = rotor_positions(drone)
     arm_len = drone.arm_length
     lines = [
-        "    <!-- The drone: a free body at flight height. Its hull box is the only collision",
-        f"         geom and covers the whole {_f(*drone.size)} m envelope; arms and rotors are",
-        "         visual only. The inertial is the Iris's, the thesis's mass. -->",
+        f"    <!-- The drone: a free body at flight height. Its hull ({drone.hull}) is the only",
+        f"         collision geom, bounded by the {_f(*drone.size)} m envelope; arms and rotors",
+        "         are visual only. The inertial is the Iris's, the thesis's mass. -->",
         f'    <body name="{DRONE_BODY}" pos="0 0 {drone.flight_height:.6g}">',
         f'      <freejoint name="{DRONE_BODY}"/>',
         f'      <inertial pos="0 0 0" mass="{drone.mass:.6g}" diaginertia="{_f(*IRIS_INERTIA)}"/>',
-        f'      <geom name="drone_hull" class="drone_hull" size="{_f(hx, hy, hz)}"/>',
+        _hull_xml(drone),
         '      <geom name="drone_core" class="drone_visual" type="box" size="0.09 0.06 0.035"/>',
     ]
     for k, yaw in enumerate((math.pi / 4, -math.pi / 4)):
@@ -109,6 +111,15 @@ def _drone_xml(drone: DroneSpec) -> list[str]:
         "    </body>",
     ]
     return lines
+
+
+def _hull_xml(drone: DroneSpec) -> str:
+    hx, hy, hz = drone.half_size
+    if drone.hull == "cylinder":
+        shape = f'type="cylinder" size="{_f(hx, hz)}"'
+    else:
+        shape = f'type="box" size="{_f(hx, hy, hz)}"'
+    return f'      <geom name="drone_hull" class="drone_hull" {shape}/>'
 
 
 def build_mjcf(
@@ -151,8 +162,7 @@ def build_mjcf(
         "    <!-- Drone: the hull collides with the scene (contype 0, conaffinity 1). -->",
         '    <default class="drone">',
         '      <default class="drone_hull">',
-        '        <geom type="box" group="3" contype="0" conaffinity="1" margin="0"'
-        ' rgba="0.2 0.2 0.25 0.15"/>',
+        '        <geom group="3" contype="0" conaffinity="1" margin="0" rgba="0.2 0.2 0.25 0.15"/>',
         "      </default>",
         '      <default class="drone_visual">',
         '        <geom group="2" contype="0" conaffinity="0" mass="0" rgba="0.15 0.15 0.18 1"/>',
@@ -210,8 +220,8 @@ def plan_key(plan: FloorPlan) -> tuple[str, str]:
     return (plan.name, hashlib.sha1(blob.encode()).hexdigest())
 
 
-def _compile(plan: FloorPlan) -> CompiledScene:
-    model = mujoco.MjModel.from_xml_string(build_mjcf(plan))
+def _compile(plan: FloorPlan, drone: DroneSpec) -> CompiledScene:
+    model = mujoco.MjModel.from_xml_string(build_mjcf(plan, drone))
     drone_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, DRONE_BODY)
     semantic = np.full(model.ngeom, -1, dtype=np.int8)
     for box in scene_boxes(plan):
@@ -221,19 +231,20 @@ def _compile(plan: FloorPlan) -> CompiledScene:
     return CompiledScene(plan, model, semantic, drone_id, drone_geoms)
 
 
-_cache: OrderedDict[tuple[str, str], CompiledScene] = OrderedDict()
+_cache: OrderedDict[tuple[tuple[str, str], DroneSpec], CompiledScene] = OrderedDict()
 
 
-def compile_scene(plan: FloorPlan) -> CompiledScene:
-    """The compiled scene of ``plan`` with the default drone and clock, cached per plan.
+def compile_scene(plan: FloorPlan, drone: DroneSpec = DEFAULT_DRONE) -> CompiledScene:
+    """The compiled scene of ``plan`` with ``drone`` and the default clock, cached per plan and
+    drone.
 
-    The cache key is :func:`plan_key`; the same plan returns the same object (the last
-    32 plans are kept). Worlds share the model and each owns its ``MjData``.
+    The cache key is :func:`plan_key` and the drone; the same pair returns the same object (the
+    last 32 are kept). Worlds share the model and each owns its ``MjData``.
     """
-    key = plan_key(plan)
+    key = (plan_key(plan), drone)
     scene = _cache.get(key)
     if scene is None:
-        scene = _compile(plan)
+        scene = _compile(plan, drone)
         _cache[key] = scene
         if len(_cache) > _CACHE_SIZE:
             _cache.popitem(last=False)

@@ -5,17 +5,31 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+#: Collision hulls of the drone: ``box`` fills its whole ``size`` envelope (its corners 0.389 m
+#: from the centre, so a turn in place sweeps a 0.389 m circle); ``cylinder`` is the disc
+#: inscribed in it, ``size[0]`` across and ``size[2]`` tall: as wide as the box along and across
+#: the heading, without the corners, so a turn in place sweeps nothing beyond it. Both have the
+#: same 0.55 x 0.55 x 0.10 m bounding box. (The visual rotor discs reach 0.33 m on the diagonals.)
+HULLS = ("box", "cylinder")
+
 
 @dataclass(frozen=True)
 class DroneSpec:
     """A 3DR Iris-sized quadrotor flying at a constant height."""
 
     size: tuple[float, float, float] = (0.55, 0.55, 0.10)  # x, y, z extent (m)
+    hull: str = "box"  # collision hull, one of HULLS
     mass: float = 1.3  # kg
     flight_height: float = 1.2  # m, centre of the body above the floor
     arm_length: float = 0.22  # m, centre to rotor (Iris: 0.55 m tip to tip incl. props)
     max_forward_speed: float = 1.0  # m/s at action forward = 1
     max_yaw_rate: float = 1.0  # rad/s at |action yaw rate| = 1
+
+    def __post_init__(self) -> None:
+        if self.hull not in HULLS:
+            raise ValueError(f"hull must be one of {', '.join(HULLS)}, got {self.hull!r}")
+        if self.hull == "cylinder" and self.size[0] != self.size[1]:
+            raise ValueError(f"a cylinder hull needs a square footprint, got size {self.size}")
 
     @property
     def half_size(self) -> tuple[float, float, float]:

@@ -19,7 +19,7 @@ from uav_lerobot.envs import ENV_ID
 from uav_lerobot.envs.observations import resolve_observation_keys
 from uav_lerobot.envs.registration import TIME_LIMIT_S
 from uav_lerobot.scenes.catalog import scene_list
-from uav_lerobot.sim.spec import DEFAULT_CLOCK
+from uav_lerobot.sim.spec import DEFAULT_CLOCK, HULLS, DroneSpec
 
 #: The env's policy rate (Hz): sensors and actions at 4 Hz.
 ENV_FPS = round(1.0 / DEFAULT_CLOCK.policy_dt)
@@ -38,6 +38,7 @@ class UavExploreEnvConfig(EnvConfig):
         observations: the observation set ``O1``..``O8`` (or ``all``); must equal (or contain)
             the evaluated policy's set.
         controller: ``ideal`` or ``quadrotor``.
+        hull: the drone's collision hull, ``box`` or ``cylinder`` (``DroneSpec.hull``).
         spawn: ``train`` (random training spawn per episode), ``eval`` (episode ``e`` of an
             evaluation flies fixed start ``e mod n_starts``, scene-major over the scenes), or
             a fixed start index used for every episode.
@@ -54,6 +55,7 @@ class UavExploreEnvConfig(EnvConfig):
     scene: str = "test_A"
     observations: str = "O4"
     controller: str = "ideal"
+    hull: str = "box"
     spawn: int | str = "train"
     time_limit_s: float = TIME_LIMIT_S
     fps: int = ENV_FPS
@@ -65,6 +67,8 @@ class UavExploreEnvConfig(EnvConfig):
     def __post_init__(self) -> None:
         if self.controller not in CONTROLLERS:
             raise ValueError(f"controller must be one of {CONTROLLERS}, got {self.controller!r}")
+        if self.hull not in HULLS:
+            raise ValueError(f"hull must be one of {HULLS}, got {self.hull!r}")
         if isinstance(self.spawn, str) and self.spawn not in SPAWN_MODES:
             raise ValueError(f"spawn must be 'train', 'eval' or a start index, got {self.spawn!r}")
         if isinstance(self.spawn, int) and self.spawn < 0:
@@ -113,6 +117,7 @@ class UavExploreEnvConfig(EnvConfig):
             "scene": self.scene,
             "observations": self.observations,
             "controller": self.controller,
+            "drone": DroneSpec(hull=self.hull),
             "spawn": self.spawn if isinstance(self.spawn, int) else "train",
             "time_limit_s": self.time_limit_s,
             "render_mode": self.render_mode,
