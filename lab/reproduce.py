@@ -639,10 +639,7 @@ class Reproduction:
         bc_sac = self.finetune(
             out / "bc_sac",
             [
-                f"--policy.path={bc}",
-                f"--offline.repo_id=local/{demos.name}",
-                f"--offline.root={demos}",
-                f"--offline.bc_weight={r.bc_weight}",
+                *_from_bc_with_demos(bc, demos, r.bc_weight),
                 f"--lr={r.lr}",
                 f"--critic_warmup_updates={r.critic_warmup_updates}",
                 *shielded_env,
@@ -728,8 +725,7 @@ class Reproduction:
             "--policy.critic_layer_norm=true",
             f"--eval.starts={r.validation_starts}",
             f"--eval.freq={r.eval_freq}",
-            f"--save_freq={r.eval_freq}",
-            "--save_buffer=false",
+            f"--save_freq={r.eval_freq}",  # each with the replay buffer, so a resume keeps it
             f"--log_freq={max(r.rl_steps // 100, 1)}",
         ]
         scenes = (r.train_scenes, r.validation_scene)
@@ -737,10 +733,7 @@ class Reproduction:
             bc_sac = self.finetune(
                 out / "bc_sac",
                 [
-                    f"--policy.path={bc}",
-                    f"--offline.repo_id=local/{demos.name}",
-                    f"--offline.root={demos}",
-                    f"--offline.bc_weight={r.bc_weight}",
+                    *_from_bc_with_demos(bc, demos, r.bc_weight),
                     f"--offline.bc_decay_updates={r.bc_decay_updates}",
                     f"--lr={r.lr}",
                     f"--critic_lr={r.critic_lr}",
@@ -853,6 +846,17 @@ class Reproduction:
             preset=self.cfg.preset,
             starts_per_scene=p.eval_starts,
         )
+
+
+def _from_bc_with_demos(bc: Path, demos: Path, bc_weight: float) -> list[str]:
+    """uav-finetune's flags for BC+SAC from ``bc`` with the dataset ``demos`` mixed into every
+    batch and a BC term of weight ``bc_weight`` on its rows."""
+    return [
+        f"--policy.path={bc}",
+        f"--offline.repo_id=local/{demos.name}",
+        f"--offline.root={demos}",
+        f"--offline.bc_weight={bc_weight}",
+    ]
 
 
 def best_of(last: Path) -> Path:

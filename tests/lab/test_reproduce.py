@@ -237,9 +237,9 @@ def test_the_headline_stage_flies_each_runs_validation_best_with_no_shield(
         "--updates_per_step=0.25",
         f"--eval.scene={','.join(VALIDATION_SCENES)}",  # checkpoints chosen off the test floors
         f"--env.scene=train_1,train_2,train_3,{reproduce.TRAINING_FAMILIES}",
-        "--save_buffer=false",
     }
     assert both <= set(finetunes["bc_sac"]) and both <= set(finetunes["sac"])
+    assert not any("save_buffer" in f for f in finetunes["bc_sac"] + finetunes["sac"])
     assert {
         f"--policy.path={bc.parents[3] / 'train/checkpoints/last/pretrained_model'}",
         "--offline.bc_decay_updates=50000",
