@@ -78,7 +78,7 @@ def rotor_positions(drone: DroneSpec) -> list[tuple[float, float]]:
 
 
 def _drone_xml(drone: DroneSpec) -> list[str]:
-    hx, hy, hz = drone.half_size
+    hz = drone.half_size[2]
     rotors = rotor_positions(drone)
     arm_len = drone.arm_length
     lines = [
